@@ -166,7 +166,11 @@ class StudySpec(BaseModel):
         """Return the spec as a JSON-safe dict (what the ``studies`` row stores)."""
         return self.model_dump(mode="json")
 
-    def fingerprint(self, canonical_problem: dict[str, Any] | None = None) -> str:
+    def fingerprint(
+        self,
+        canonical_problem: dict[str, Any] | None = None,
+        canonical_config: dict[str, Any] | None = None,
+    ) -> str:
         """Return the sha256 hex digest of the canonical JSON of the spec.
 
         Two submissions with the same idempotency key must have the same fingerprint.
@@ -177,10 +181,15 @@ class StudySpec(BaseModel):
             The problem with every default filled in (the engine's canonical form, see
             :func:`drivetune.jobs.problems.describe_problem`), so that ``{"plant": {}}`` and no
             plant are the same request; the problem as submitted when omitted.
+        canonical_config
+            The optimiser's configuration with every default filled in, so that ``{}`` and the
+            defaults spelled out are the same request; the overrides as submitted when omitted.
         """
         data = self.to_json_dict()
         if canonical_problem is not None:
             data["problem"] = canonical_problem
+        if canonical_config is not None:
+            data["optimizer"]["config"] = canonical_config
         canonical = json.dumps(data, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(canonical.encode("utf-8")).hexdigest()
 

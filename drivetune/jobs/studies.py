@@ -9,10 +9,11 @@ written. Lock order, to stay free of deadlocks on PostgreSQL: run rows first, th
 
 from __future__ import annotations
 
+import json
 import logging
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from datetime import datetime
-from typing import cast
+from typing import Any, cast
 
 from sqlalchemy import func, select, update
 from sqlalchemy.exc import IntegrityError
@@ -32,6 +33,7 @@ from drivetune.jobs.seeds import run_seed
 from drivetune.jobs.selection import Candidate
 from drivetune.jobs.spec import StudySpec
 from drivetune.jobs.summary import study_summary
+from drivetune.optimizers import OptimizerError, get_optimizer
 
 log = logging.getLogger(__name__)
 
@@ -79,11 +81,12 @@ def enqueue_study(
             "idempotency_key must be 1 to 200 characters long", field="idempotency_key"
         )
     info = describe(spec.problem)
-    fingerprint = spec.fingerprint(info.problem)
+    fingerprints = request_fingerprints(spec, info.problem)
+    fingerprint = fingerprints[0]
     if idempotency_key is not None:
         existing = _study_by_key(session, idempotency_key)
         if existing is not None:
-            return _same_request(existing, fingerprint)
+            return _same_request(existing, fingerprints)
     study = Study(
         name=spec.name,
         spec=spec.to_json_dict(),
@@ -124,7 +127,7 @@ def enqueue_study(
         existing = _study_by_key(session, idempotency_key)
         if existing is None:
             raise
-        return _same_request(existing, fingerprint)
+        return _same_request(existing, fingerprints)
     log.info(
         "enqueued study %d: structure %d, %s, %d runs x %d evals, seed %d",
         study.id,
@@ -141,8 +144,34 @@ def _study_by_key(session: Session, key: str) -> Study | None:
     return session.execute(select(Study).where(Study.idempotency_key == key)).scalar_one_or_none()
 
 
-def _same_request(existing: Study, fingerprint: str) -> EnqueueResult:
-    if existing.request_fingerprint != fingerprint:
+def canonical_optimizer_config(spec: StudySpec) -> dict[str, Any] | None:
+    """The study's optimiser configuration with every default filled in (JSON types), or
+    ``None`` when the optimiser refuses it (its runs will fail and say why)."""
+    try:
+        optimizer = get_optimizer(spec.optimizer.name)
+        config = optimizer.config_class.parse(dict(spec.optimizer.config))
+    except (OptimizerError, TypeError):
+        return None
+    return cast(dict[str, Any], json.loads(json.dumps(asdict(config))))
+
+
+def request_fingerprints(spec: StudySpec, canonical_problem: dict[str, Any]) -> tuple[str, ...]:
+    """The request's idempotency fingerprint, then the ones earlier versions stored for it.
+
+    The fingerprint is taken on the canonical problem and the canonical optimiser
+    configuration. Studies stored before that took it on the problem as submitted, then on the
+    canonical problem with the configuration as submitted; a replay of such a study's key with
+    the same body still matches one of them instead of answering 409.
+    """
+    return (
+        spec.fingerprint(canonical_problem, canonical_optimizer_config(spec)),
+        spec.fingerprint(canonical_problem),
+        spec.fingerprint(),
+    )
+
+
+def _same_request(existing: Study, fingerprints: tuple[str, ...]) -> EnqueueResult:
+    if existing.request_fingerprint not in fingerprints:
         raise IdempotencyConflict(
             f"idempotency_key was already used for study {existing.id} with a different request"
         )

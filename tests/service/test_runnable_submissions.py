@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import pytest
 from fastapi.testclient import TestClient
+from sqlalchemy import create_engine, update
 
+from drivetune.jobs.models import Study
+from drivetune.jobs.spec import parse_spec
 from tests.helpers.service import API, assert_problem, count_rows
 from tests.helpers.specs import study_spec
 
@@ -71,3 +74,43 @@ def test_an_empty_plant_is_the_same_study_as_no_plant(client: TestClient) -> Non
     assert again.headers["Idempotent-Replayed"] == "true"
     other = {**study_spec(), "problem": {"structure": 1, "plant": {"Tc": 0.003}}}
     assert client.post(f"{API}/studies", json=other, headers=headers).status_code == 409
+
+
+def test_optimizer_defaults_spelled_out_are_the_same_study(client: TestClient) -> None:
+    """The fingerprint is taken on the canonical optimiser configuration too."""
+    headers = {"Idempotency-Key": "same-config"}
+    first = client.post(f"{API}/studies", json=study_spec(optimizer="pso"), headers=headers)
+    assert first.status_code == 202, first.text
+    spelled_out = {"name": "pso", "config": {"population": 30, "velocity_clamp": 0.5}}
+    again = client.post(f"{API}/studies", json=study_spec(optimizer=spelled_out), headers=headers)
+    assert again.status_code == 202, again.text
+    assert again.json()["id"] == first.json()["id"]
+    assert again.headers["Idempotent-Replayed"] == "true"
+    other = {"name": "pso", "config": {"population": 31}}
+    response = client.post(f"{API}/studies", json=study_spec(optimizer=other), headers=headers)
+    assert_problem(response, 409)
+
+
+def test_a_key_stored_by_an_earlier_version_still_replays(client: TestClient, db_url: str) -> None:
+    """Studies stored before the canonical fingerprint kept the as-submitted one: a replay of
+    the same body matches it (no 409), and a different body still conflicts."""
+    headers = {"Idempotency-Key": "old-study"}
+    first = client.post(f"{API}/studies", json=study_spec(), headers=headers)
+    assert first.status_code == 202, first.text
+    as_submitted = parse_spec(study_spec()).fingerprint()
+    engine = create_engine(db_url)
+    try:
+        with engine.begin() as connection:
+            changed = connection.execute(
+                update(Study)
+                .where(Study.id == first.json()["id"])
+                .values(request_fingerprint=as_submitted)
+            )
+            assert changed.rowcount == 1
+    finally:
+        engine.dispose()
+    again = client.post(f"{API}/studies", json=study_spec(), headers=headers)
+    assert again.status_code == 202, again.text
+    assert again.json()["id"] == first.json()["id"]
+    response = client.post(f"{API}/studies", json=study_spec(seed=8), headers=headers)
+    assert_problem(response, 409)
