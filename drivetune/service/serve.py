@@ -176,6 +176,7 @@ def serve(
     from uvicorn.supervisors import Multiprocess
 
     from drivetune.service.api import create_app
+    from drivetune.service.http_protocol import head_timeout_protocol
 
     jobs = job_settings or get_settings()
     service = service_settings or get_service_settings()
@@ -200,6 +201,7 @@ def serve(
         "access_log": options.access_log,
         "timeout_graceful_shutdown": 5,
         "lifespan": "on",
+        "http": head_timeout_protocol(service.header_timeout_seconds),
     }
     if options.api_processes == 1:
         app = create_app(url, job_settings=jobs, service_settings=service)

@@ -35,6 +35,9 @@ class ServiceSettings(BaseSettings):
     body_timeout_seconds
         Longest a request body may take to arrive once the app reads it (408 and the connection
         closed beyond).
+    header_timeout_seconds
+        Longest a request head may take to arrive in full, from the connection's first byte or
+        the end of the previous response (the connection is closed beyond: slowloris).
     simulate_max_samples
         Largest ``POST /simulate``: samples per inertia × number of inertias.
     api_threads
@@ -68,6 +71,7 @@ class ServiceSettings(BaseSettings):
     sse_max_seconds: float = Field(default=3600.0, ge=0.1, le=86_400.0)
     max_body_bytes: int = Field(default=1_048_576, ge=1024, le=64 * 1_048_576)
     body_timeout_seconds: float = Field(default=30.0, gt=0.0, le=3600.0)
+    header_timeout_seconds: float = Field(default=10.0, gt=0.0, le=3600.0)
     simulate_max_samples: int = Field(default=120_000, ge=100, le=2_000_000)
     api_threads: int = Field(default=15, ge=1, le=200)
     worker_status_file: Path | None = None

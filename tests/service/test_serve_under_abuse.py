@@ -9,7 +9,7 @@ import socket
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import httpx
@@ -25,6 +25,12 @@ log = logging.getLogger(__name__)
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(300)]
 
 ANALYSIS_LIMIT = 2.0  # DRIVETUNE_ANALYSIS_TIMEOUT_SECONDS of the flood test
+STUDY = {
+    "problem": {"structure": 1},
+    "optimizer": {"name": "random"},
+    "budget": {"max_evals": 100},
+    "runs": 1,
+}
 
 
 @pytest.fixture
@@ -35,6 +41,8 @@ def serve(tmp_path: Path) -> Iterator[ServeProcess]:
         env={
             "DRIVETUNE_API_TOKEN": "",
             "DRIVETUNE_BODY_TIMEOUT_SECONDS": "1",
+            "DRIVETUNE_HEADER_TIMEOUT_SECONDS": "1",
+            "DRIVETUNE_SSE_KEEPALIVE_SECONDS": "0.2",
             "DRIVETUNE_ANALYSIS_TIMEOUT_SECONDS": str(ANALYSIS_LIMIT),
             "DRIVETUNE_POLES_MAX_WORK": "1e12",  # admit the flood: the pool must bound it
         },
@@ -69,6 +77,74 @@ def test_a_body_that_never_arrives_is_answered_408_and_the_connection_closed(
     assert b"application/problem+json" in received
     assert elapsed < 5.0
     assert httpx.get(f"{serve.url}/healthz", timeout=5.0).status_code == 200
+
+
+def _closed_after(connection: socket.socket, started: float) -> tuple[bytes, float]:
+    """Read until the server closes ``connection``; what arrived and when, from ``started``."""
+    received = b""
+    try:
+        while chunk := connection.recv(65536):
+            received += chunk
+    except ConnectionResetError:
+        pass  # closed while our unread bytes were in its buffer: a reset instead of an EOF
+    return received, time.monotonic() - started
+
+
+def _dribble(connection: socket.socket) -> None:
+    connection.sendall(b"GET /healthz HTTP/1.1\r\nHost: test\r\n")
+    for byte in b"X-Slow: 1\r\n" * 2:
+        connection.sendall(bytes([byte]))
+        time.sleep(0.25)
+
+
+@pytest.mark.parametrize(
+    "send",
+    [
+        pytest.param(lambda connection: None, id="nothing"),
+        pytest.param(
+            lambda connection: connection.sendall(b"GET /healthz HTTP/1.1\r\nHost: te"),
+            id="half a head",
+        ),
+        pytest.param(_dribble, id="a head dribbled byte by byte"),
+    ],
+)
+def test_a_request_head_that_never_completes_has_its_connection_closed(
+    serve: ServeProcess, send: Callable[[socket.socket], None]
+) -> None:
+    """Slowloris: without a deadline for the request head, every such connection is held
+    forever (uvicorn arms none), until the server runs out of descriptors."""
+    with socket.create_connection(_address(serve), timeout=15.0) as connection:
+        started = time.monotonic()
+        try:
+            send(connection)
+        except OSError:
+            pass  # the server may close the connection while the head is still dribbling
+        received, elapsed = _closed_after(connection, started)
+    assert received == b""
+    assert elapsed < 4.0  # DRIVETUNE_HEADER_TIMEOUT_SECONDS=1, however slowly the bytes come
+    assert httpx.get(f"{serve.url}/healthz", timeout=5.0).status_code == 200
+
+
+def test_the_head_deadline_does_not_cut_a_long_response_or_a_kept_alive_connection(
+    serve: ServeProcess,
+) -> None:
+    """The deadline covers the head only: a progress stream that goes on for three deadlines,
+    then two requests on one kept-alive connection with a pause between them, all answered."""
+    with httpx.Client(base_url=serve.url or "", timeout=30.0) as http:
+        study = http.post(f"{API}/studies", json=STUDY).raise_for_status().json()  # stays queued
+        started = time.monotonic()
+        late_chunks = 0
+        with http.stream("GET", f"{API}/studies/{study['id']}/events") as stream:
+            assert stream.status_code == 200
+            for _chunk in stream.iter_bytes():
+                if time.monotonic() - started > 1.5:  # after the 1 s head deadline
+                    late_chunks += 1
+                if time.monotonic() - started > 3.0:
+                    break
+        assert late_chunks >= 2  # keep-alive comments every 0.2 s kept arriving
+        assert http.get("/healthz").status_code == 200
+        time.sleep(0.6)  # idle on the kept-alive connection, below the head deadline
+        assert http.get("/healthz").status_code == 200
 
 
 def _tree_cpu_seconds(pid: int) -> float:

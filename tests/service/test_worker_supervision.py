@@ -53,12 +53,20 @@ def worker_pids(server: ServeProcess) -> list[int]:
 
 @pytest.mark.slow
 @pytest.mark.timeout(300)
-def test_the_only_worker_killed_is_replaced_and_the_study_finishes(tmp_path: Path) -> None:
-    server = ServeProcess(tmp_path / "data", workers=1, env=ENV)
+@pytest.mark.parametrize("api_processes", [1, 2])
+def test_the_only_worker_killed_is_replaced_and_the_study_finishes(
+    tmp_path: Path, api_processes: int
+) -> None:
+    """With ``--api-processes 2`` every answer comes from a uvicorn child reading the
+    supervisor's status file; each request opens a new connection, so both children answer."""
+    server = ServeProcess(
+        tmp_path / "data", workers=1, args=["--api-processes", str(api_processes)], env=ENV
+    )
     url = server.start()
     try:
-        ready = httpx.get(f"{url}/readyz").json()
-        assert ready["workers"] == {"alive": 1, "expected": 1, "restarts": 0}
+        for _ in range(6):
+            ready = httpx.get(f"{url}/readyz").json()
+            assert ready["workers"] == {"alive": 1, "expected": 1, "restarts": 0}
         study = httpx.post(f"{url}{API}/studies", json=STUDY).json()
 
         def running() -> bool:
@@ -74,11 +82,10 @@ def test_the_only_worker_killed_is_replaced_and_the_study_finishes(tmp_path: Pat
             workers = response.json().get("workers") if response.status_code == 200 else None
             return workers if workers and workers["restarts"] == 1 else None
 
-        assert wait_for(replaced, 30, "the replacement") == {
-            "alive": 1,
-            "expected": 1,
-            "restarts": 1,
-        }
+        after = {"alive": 1, "expected": 1, "restarts": 1}
+        assert wait_for(replaced, 30, "the replacement") == after
+        for _ in range(6):
+            assert httpx.get(f"{url}/readyz").json()["workers"] == after
 
         def finished() -> bool:
             return httpx.get(f"{url}{API}/studies/{study['id']}").json()["status"] == "succeeded"
