@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
-import threading
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -36,12 +35,11 @@ from drivetune.jobs.runner import (
     warm_up,
 )
 from drivetune.jobs.settings import get_settings
+from drivetune.jobs.signals import install_signal_handlers, restore_signal_handlers
 from drivetune.jobs.spec import StudySpec, parse_spec
 from drivetune.jobs.supervisor import run_workers
 from drivetune.jobs.worker import (
     Worker,
-    install_signal_handlers,
-    restore_signal_handlers,
 )
 from drivetune.optimizers import REGISTRY, parse_config_overrides
 from drivetune.service.submission import validate_submission
@@ -126,31 +124,17 @@ def _cmd_worker(args: argparse.Namespace) -> int:
     if args.executor == "local":
         if args.scheduler:
             raise CliError("--scheduler: only used with --executor dask")
-        if not _migrated_when_reachable(url):
+        if not migrate.upgrade_when_reachable_unless_signalled(url):
             return 0
         return run_workers(url, args.concurrency or 1, exit_when_idle=args.exit_when_idle)
     if not args.scheduler:
         raise CliError("--executor dask needs --scheduler tcp://HOST:8786")
     dask = load_dask()  # lazy: dask is imported only here
-    if not _migrated_when_reachable(url):
+    if not migrate.upgrade_when_reachable_unless_signalled(url):
         return 0
     return dask.run_dask_workers(
         url, args.scheduler, args.concurrency, exit_when_idle=args.exit_when_idle
     )
-
-
-def _migrated_when_reachable(url: str) -> bool:
-    """Migrate, waiting for an unreachable database; False when stopped (SIGTERM) meanwhile.
-
-    A worker exits non-zero only on a configuration error (raised here as a ``ValueError``:
-    one line, exit 2), never because the database is down.
-    """
-    stop = threading.Event()
-    previous = install_signal_handlers(stop.set)
-    try:
-        return migrate.upgrade_when_reachable(url, stop=stop)
-    finally:
-        restore_signal_handlers(previous)
 
 
 def _cmd_migrate(args: argparse.Namespace) -> int:

@@ -23,6 +23,7 @@ from drivetune.jobs.connectivity import (
 )
 from drivetune.jobs.errors import DatabaseConfigurationError
 from drivetune.jobs.settings import get_settings
+from drivetune.jobs.signals import install_signal_handlers, restore_signal_handlers
 
 log = logging.getLogger(__name__)
 
@@ -104,6 +105,21 @@ def upgrade_when_reachable(
         link.succeeded()
         return True
     return False
+
+
+def upgrade_when_reachable_unless_signalled(url: str | None = None) -> bool:
+    """:func:`upgrade_when_reachable`, given up when SIGTERM or SIGINT arrives meanwhile.
+
+    For commands that migrate at start-up (``worker``, ``serve``): they exit non-zero only on a
+    configuration error (:class:`DatabaseConfigurationError`), never because the database is
+    down. Main thread only (signal handlers). Returns False when a signal stopped the wait.
+    """
+    stop = threading.Event()
+    previous = install_signal_handlers(stop.set)
+    try:
+        return upgrade_when_reachable(url, stop=stop)
+    finally:
+        restore_signal_handlers(previous)
 
 
 def downgrade(url: str | None = None, revision: str = "base") -> None:

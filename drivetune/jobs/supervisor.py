@@ -21,9 +21,8 @@ from typing import cast
 
 from drivetune.jobs.runner import Executor, execute_run
 from drivetune.jobs.settings import JobSettings, get_settings
+from drivetune.jobs.signals import install_signal_handlers, restore_signal_handlers
 from drivetune.jobs.worker import (
-    install_signal_handlers,
-    restore_signal_handlers,
     start_worker_process,
     worker_process_main,
 )

@@ -19,7 +19,6 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
-import signal
 import socket
 import threading
 import time
@@ -28,7 +27,6 @@ import uuid
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from types import FrameType
 from typing import Any, TypeVar
 
 from sqlalchemy.exc import SQLAlchemyError
@@ -40,6 +38,7 @@ from drivetune.jobs.outcome import HistoryRow
 from drivetune.jobs.queue import JobQueue, Lease, ProgressUpdate
 from drivetune.jobs.runner import Executor, ProgressLike, execute_run, warm_up
 from drivetune.jobs.settings import JobSettings, get_settings
+from drivetune.jobs.signals import install_signal_handlers, restore_signal_handlers
 
 log = logging.getLogger(__name__)
 
@@ -386,37 +385,6 @@ class Worker:
         except (SQLAlchemyError, LookupError) as exc:
             return f"status unknown: {exc}"
         return "study cancelled" if status == "cancelled" else f"run now {status}"
-
-
-SignalHandlers = dict[int, Any]
-
-
-def install_signal_handlers(stop: Callable[[], None]) -> SignalHandlers:
-    """Call ``stop`` on SIGTERM and SIGINT (main thread only).
-
-    Returns
-    -------
-    dict
-        The previous handlers, for :func:`restore_signal_handlers`.
-    """
-
-    def react(signum: int) -> None:
-        log.info("received %s: finishing the current iteration", signal.Signals(signum).name)
-        stop()
-
-    def handler(signum: int, _frame: FrameType | None) -> None:
-        # Not ``stop()`` here: a handler runs on the main thread between two bytecodes, possibly
-        # inside ``Event.wait()`` holding the event's (non-reentrant) lock, which ``Event.set()``
-        # would then wait for forever — a second Ctrl-C used to hang the worker this way.
-        threading.Thread(target=react, args=(signum,), name="drivetune-signal", daemon=True).start()
-
-    return {signum: signal.signal(signum, handler) for signum in (signal.SIGTERM, signal.SIGINT)}
-
-
-def restore_signal_handlers(previous: SignalHandlers) -> None:
-    """Put back the handlers :func:`install_signal_handlers` replaced."""
-    for signum, handler in previous.items():
-        signal.signal(signum, handler)
 
 
 def configure_process_logging(level: int = logging.INFO) -> None:

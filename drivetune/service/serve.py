@@ -24,6 +24,7 @@ from types import FrameType
 from typing import Any
 
 from drivetune.jobs import migrate
+from drivetune.jobs.errors import DatabaseConfigurationError
 from drivetune.jobs.settings import JobSettings, get_settings
 from drivetune.jobs.supervisor import Supervisor, WorkerCounts
 from drivetune.service.settings import ServiceSettings, get_service_settings
@@ -170,7 +171,8 @@ def serve(
     Raises
     ------
     ServeError
-        Before anything starts: a non-loopback host without a token, a port that cannot be bound.
+        Before anything starts: a non-loopback host without a token, a database URL the server
+        refuses (a database that is down is waited for), a port that cannot be bound.
     """
     import uvicorn
     from uvicorn.supervisors import Multiprocess
@@ -189,7 +191,13 @@ def serve(
     url = resolve_database_url(options.database_url, options.data_dir)
     logging.getLogger("alembic").setLevel(logging.WARNING)  # one line of ours instead
     log.info("applying migrations to %s", _redacted(url))
-    migrate.upgrade(url)
+    try:  # waits for a database that is down (one log line each way); a refused URL is fatal
+        migrated = migrate.upgrade_when_reachable_unless_signalled(url)
+    except DatabaseConfigurationError as exc:
+        raise ServeError(str(exc)) from None
+    if not migrated:
+        log.info("stopped while waiting for the database")
+        return 0
     sock = bind_socket(options.host, options.port)
     host, port = sock.getsockname()[:2]
     status_file = _worker_status_file()

@@ -44,12 +44,11 @@ from drivetune.jobs.outcome import RunOutcome
 from drivetune.jobs.queue import JobQueue
 from drivetune.jobs.runner import Executor, ProgressLike, RunCallback, execute_run
 from drivetune.jobs.settings import JobSettings, get_settings
+from drivetune.jobs.signals import install_signal_handlers, restore_signal_handlers
 from drivetune.jobs.spec import StudySpec
 from drivetune.jobs.worker import (
     Worker,
     configure_process_logging,
-    install_signal_handlers,
-    restore_signal_handlers,
 )
 
 log = logging.getLogger(__name__)
