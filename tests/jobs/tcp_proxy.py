@@ -8,6 +8,12 @@ from __future__ import annotations
 
 import socket
 import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+from sqlalchemy.engine import make_url
+
+from tests.helpers.databases import postgres_base_url
 
 
 class TcpProxy:
@@ -70,6 +76,17 @@ class TcpProxy:
     def close(self) -> None:
         """Cut for good."""
         self.cut()
+
+
+@contextmanager
+def postgres_proxy() -> Iterator[TcpProxy]:
+    """A proxy to the test PostgreSQL server, closed on exit."""
+    parsed = make_url(postgres_base_url())
+    tcp = TcpProxy((parsed.host or "127.0.0.1", parsed.port or 5432))
+    try:
+        yield tcp
+    finally:
+        tcp.close()
 
 
 def _pump(source: socket.socket, sink: socket.socket) -> None:

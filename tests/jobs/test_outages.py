@@ -31,7 +31,7 @@ from tests.helpers.specs import study_spec
 from tests.helpers.waiting import wait_until
 
 from .doubles import fake_describe, fake_execute_run
-from .tcp_proxy import TcpProxy
+from .tcp_proxy import TcpProxy, postgres_proxy
 
 pytestmark = [pytest.mark.slow, pytest.mark.postgres, pytest.mark.timeout(240)]
 
@@ -146,10 +146,8 @@ def test_backends_terminated_for_seconds_every_run_finishes_once_with_its_undist
 
 @pytest.fixture
 def proxy() -> Iterator[TcpProxy]:
-    parsed = make_url(postgres_base_url())
-    tcp = TcpProxy((parsed.host or "127.0.0.1", parsed.port or 5432))
-    yield tcp
-    tcp.close()
+    with postgres_proxy() as tcp:
+        yield tcp
 
 
 def through(url: str, proxy: TcpProxy) -> str:

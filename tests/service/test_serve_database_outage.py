@@ -20,17 +20,15 @@ from sqlalchemy.engine import make_url
 from drivetune.service.process import ServeProcess
 from tests.helpers.databases import postgres_base_url
 from tests.helpers.waiting import wait_until
-from tests.jobs.tcp_proxy import TcpProxy
+from tests.jobs.tcp_proxy import TcpProxy, postgres_proxy
 
 pytestmark = [pytest.mark.slow, pytest.mark.postgres, pytest.mark.timeout(240)]
 
 
 @pytest.fixture
 def proxy() -> Iterator[TcpProxy]:
-    parsed = make_url(postgres_base_url())
-    tcp = TcpProxy((parsed.host or "127.0.0.1", parsed.port or 5432))
-    yield tcp
-    tcp.close()
+    with postgres_proxy() as tcp:
+        yield tcp
 
 
 def test_serve_waits_for_an_unreachable_database_then_serves(
