@@ -3,13 +3,19 @@
 Between two samples the torque ``me`` and the load ``mL`` are constant, so the linear plant is
 stepped exactly with the matrix exponential of the augmented matrix ``[[A, B], [0, 0]]·Ts``
 (MODEL.md section 4).
+
+The exponential is :func:`drivetune.engine.matrix_exponential.expm`, not ``scipy.linalg.expm``:
+scipy's goes through BLAS and LAPACK, whose kernels OpenBLAS picks per CPU, and the last bits of
+every score then depended on the machine (an AVX-512 Xeon and an AVX2 EPYC disagreed at 1e-15,
+enough to fail a committed baseline's fingerprint). Plain IEEE arithmetic in a fixed order
+gives the same bits on every machine.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import expm
 
+from drivetune.engine.matrix_exponential import expm
 from drivetune.engine.parameters import Observer
 
 
