@@ -1,14 +1,10 @@
-"""The discretisation's matrix exponential: accurate against a 60-digit reference, and the same
-bits whatever BLAS kernel the machine's OpenBLAS picks (``scipy.linalg.expm`` was not)."""
+"""The discretisation's matrix exponential: accurate against a 60-digit reference (that it gives
+the same bits whatever BLAS kernel OpenBLAS picks is ``tests/test_machine_independence.py``)."""
 
 from __future__ import annotations
 
 import itertools
-import json
 import math
-import os
-import subprocess
-import sys
 from decimal import Decimal, localcontext
 
 import numpy as np
@@ -105,35 +101,3 @@ def test_an_overflowing_exponential_is_non_finite_and_a_non_square_matrix_refuse
     assert not np.all(np.isfinite(expm(np.array([[1e300, -1e300], [1e300, 1e300]]))))
     with pytest.raises(ValueError, match="square"):
         expm(np.zeros((2, 3)))
-
-
-FINGERPRINT = """
-import json
-from drivetune.engine.discretize import discrete_observer, plant_matrices, zoh
-from drivetune.engine.parameters import Observer
-from drivetune.reports.repeatability.gate import objective_fingerprint
-phi, gam = zoh(*plant_matrices(0.203, 0.609, 0.0026), 5e-4)
-obs_a, obs_b = discrete_observer(0.203, Observer(), 5e-4)
-matrices = [m.ravel().tolist() for m in (phi, gam, obs_a, obs_b)]
-print(json.dumps({"J": objective_fingerprint((1, 3)), "matrices": matrices}))
-"""
-
-
-@pytest.mark.slow
-def test_scores_are_the_same_bits_whatever_blas_kernel_openblas_picks() -> None:
-    """OpenBLAS picks its kernels by CPU (``OPENBLAS_CORETYPE`` forces one): the discrete
-    matrices and J at the gate's fixed candidates must not depend on it."""
-    results = {}
-    for core in ("Haswell", "SandyBridge", "Prescott"):
-        done = subprocess.run(
-            [sys.executable, "-c", FINGERPRINT],
-            env={**os.environ, "OPENBLAS_CORETYPE": core},
-            capture_output=True,
-            text=True,
-            timeout=300,
-            check=True,
-        )
-        results[core] = json.loads(done.stdout.strip().splitlines()[-1])
-    first, *others = results.values()
-    for core, result in zip(results, [first, *others], strict=True):
-        assert result == first, f"{core} differs from Haswell"

@@ -1,0 +1,63 @@
+"""Scores and seeded runs are the same bits whatever BLAS kernels the machine's OpenBLAS picks.
+
+OpenBLAS chooses its kernels by CPU; ``OPENBLAS_CORETYPE`` forces one, so three kernel families
+stand in for three machines. With ``scipy.linalg.expm`` in the discretisation, J differed in its
+last bits between them (and between an Intel AVX-512 Xeon and an AMD EPYC, which failed the
+gate's baseline). The optimisers written on numpy alone repeat bit for bit too; ``cmaes`` and
+``auto`` do not (the ``cmaes`` library's eigendecomposition and scipy's L-BFGS-B call LAPACK and
+BLAS), which docs/deployment.md says.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+pytestmark = pytest.mark.slow
+
+CORES = ("Haswell", "SandyBridge", "Prescott")
+
+PROGRAM = """
+import json
+from drivetune.engine.discretize import discrete_observer, plant_matrices, zoh
+from drivetune.engine.parameters import Observer
+from drivetune.jobs.runner import execute_run
+from drivetune.reports.repeatability.gate import objective_fingerprint
+phi, gam = zoh(*plant_matrices(0.203, 0.609, 0.0026), 5e-4)
+obs_a, obs_b = discrete_observer(0.203, Observer(), 5e-4)
+runs = {}
+for name in ("bioa", "pso", "gwo", "de", "random"):
+    spec = {"problem": {"structure": 1}, "optimizer": {"name": name},
+            "budget": {"max_evals": 400}, "runs": 1, "seed": 3}
+    result = execute_run(spec, 0)
+    runs[name] = [result.J.hex(), [float(g).hex() for g in result.gains.values()]]
+print(json.dumps({
+    "J": objective_fingerprint((1, 3)),
+    "matrices": [m.ravel().tolist() for m in (phi, gam, obs_a, obs_b)],
+    "runs": runs,
+}))
+"""
+
+
+def run_with_core(core: str) -> dict:
+    done = subprocess.run(
+        [sys.executable, "-c", PROGRAM],
+        env={**os.environ, "OPENBLAS_CORETYPE": core},
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=True,
+    )
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def test_scores_and_numpy_optimiser_runs_are_the_same_bits_under_every_blas_kernel() -> None:
+    results = {core: run_with_core(core) for core in CORES}
+    first = results[CORES[0]]
+    for core in CORES[1:]:
+        for part in ("matrices", "J", "runs"):
+            assert results[core][part] == first[part], f"{part}: {core} differs from {CORES[0]}"
