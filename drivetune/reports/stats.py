@@ -58,8 +58,13 @@ def a12(x: Sequence[float] | np.ndarray, y: Sequence[float] | np.ndarray) -> flo
     xs, ys = _finite(x, "x"), _finite(y, "y")
     if xs.size == 0 or ys.size == 0:
         raise ValueError("a12: both samples need at least one value")
-    greater = np.count_nonzero(xs[:, None] > ys[None, :])
-    equal = np.count_nonzero(xs[:, None] == ys[None, :])
+    # Counted by binary search in the sorted y (O((n + m) log m), not an n × m comparison):
+    # the same integers, so the same value.
+    ordered = np.sort(ys)
+    below = np.searchsorted(ordered, xs, side="left")
+    at_or_below = np.searchsorted(ordered, xs, side="right")
+    greater = int(below.sum())
+    equal = int((at_or_below - below).sum())
     return float((greater + 0.5 * equal) / (xs.size * ys.size))
 
 

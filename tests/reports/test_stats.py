@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from scipy.stats import mannwhitneyu
 
@@ -146,3 +147,15 @@ def test_compare_samples_rejects_bad_input() -> None:
         compare_samples([Sample("a", (1.0,)), Sample("a", (2.0,))])
     with pytest.raises(ValueError, match="finite"):
         compare_samples([Sample("a", (math.nan,)), Sample("b", (2.0,))])
+
+
+def test_a12_equals_the_pairwise_count_with_ties() -> None:
+    """The binary-search count is the obvious n × m comparison, to the bit."""
+    rng = np.random.default_rng(0)
+    for n, m in ((1, 1), (10, 10), (7, 13), (100, 50)):
+        for _ in range(50):
+            x = rng.integers(0, 5, n).astype(float)
+            y = rng.integers(0, 5, m).astype(float)
+            pairs = np.subtract.outer(x, y)
+            expected = (np.count_nonzero(pairs > 0) + 0.5 * np.count_nonzero(pairs == 0)) / (n * m)
+            assert a12(x, y) == expected
