@@ -107,7 +107,8 @@ def closed_loop(
     k7 = gains[4].reshape(L)
     lag = gains[5].reshape(L)
 
-    # States, (M, n) for per-inertia work and flat (L,) views for lane-wide loops.
+    # States, (M, n) for per-inertia work and flat (L,) views for lane-wide loops. Every view
+    # is made here, once: a view made inside the sample loop costs a reference-count update.
     x1 = np.zeros((M, n))
     x2 = np.zeros((M, n))
     x3 = np.zeros((M, n))
@@ -132,10 +133,16 @@ def closed_loop(
     if transport:
         buffer_len = int(delay_steps.max()) + 1
     delay_buffer = np.zeros((M, n, buffer_len))
-    sums[:, :] = 0.0
-    peak_speed[:, :] = 0.0
-    tail_torque[:, :] = 0.0
-    PEAK, TAIL = peak_speed.reshape(L), tail_torque.reshape(L)
+    # The outputs accumulate in the kernel's own arrays and are copied out at the end: numba
+    # allocates on a 32-byte boundary, while a caller's array may start 16 bytes off one, and
+    # then every 256-bit load and store of it splits across two cache lines.
+    terms = np.zeros((N_TERMS, n))
+    peak = np.zeros((M, n))
+    tail = np.zeros((M, n))
+    PEAK, TAIL = peak.reshape(L), tail.reshape(L)
+    robust = 1 if M > 1 else 0  # the robust inertia's rows (unused with one inertia)
+    S0, S1, S2, S3, S4, S5 = terms[0], terms[1], terms[2], terms[3], terms[4], terms[5]
+    W1, W2, MN, V1, V2, MR = x1[0], x2[0], me_state[0], x1[robust], x2[robust], me_state[robust]
 
     a00, a01, a02, a03 = obs_a[0, 0], obs_a[0, 1], obs_a[0, 2], obs_a[0, 3]
     a10, a11, a12, a13 = obs_a[1, 0], obs_a[1, 1], obs_a[1, 2], obs_a[1, 3]
@@ -153,42 +160,48 @@ def closed_loop(
         ml_before = load[k - 1] if k > 0 else 0.0
         # 1. measurement (and, in ideal mode, the true derivatives ṁs, m̈s from eq. 1)
         for m in range(M):
-            V1, V2, V3, VM, WM = x1[m], x2[m], x3[m], me_state[m], measured[m]
             if noisy:
                 nz = noise[m, k]
                 for i in range(n):
-                    WM[i] = V1[i] + nz
+                    measured[m, i] = x1[m, i] + nz
             if ideal:
                 it2 = inv_t2[m]
-                D1, D2 = dms_ideal[m], ddms_ideal[m]
                 for i in range(n):
-                    D1[i] = (V1[i] - V2[i]) * inv_tc
-                    D2[i] = ((VM[i] - V3[i]) * inv_t1 - (V3[i] - ml_before) * it2) * inv_tc
+                    dms_ideal[m, i] = (x1[m, i] - x2[m, i]) * inv_tc
+                    ddms_ideal[m, i] = (
+                        (me_state[m, i] - x3[m, i]) * inv_t1 - (x3[m, i] - ml_before) * it2
+                    ) * inv_tc
         # 2. Structure 3's F(s): first-order lag (a = 0 passes through), or transport delay
         if transport:
             slot = k % buffer_len
             for m in range(M):
-                D1, Zm = DMS[m * n : (m + 1) * n], lag_state[m * n : (m + 1) * n]
                 for i in range(n):
-                    delay_buffer[m, i, slot] = D1[i]
-                    Zm[i] = delay_buffer[m, i, (k - delay_steps[i]) % buffer_len]
+                    delay_buffer[m, i, slot] = DMS[m * n + i]
+                    lag_state[m * n + i] = delay_buffer[m, i, (k - delay_steps[i]) % buffer_len]
         elif filtered:  # Structure 1 has k7 = 0: its F(ṁs) stays 0 and never reaches y
             for j in range(L):
                 lag_state[j] = lag[j] * lag_state[j] + (1.0 - lag[j]) * DMS[j]
         # 3. velocity-form PI with derivative feedback (eqs. 2-3), torque clamped
-        for j in range(L):
-            y = W1M[j] + k7[j] * lag_state[j]
-            increment = Ts * (ki[j] * (wr - y) - k1[j] * DMS[j] - k4[j] * DDMS[j]) - kp[j] * (
-                y - y_prev[j]
-            )
-            y_prev[j] = y
-            ME[j] = _clamp(ME[j] + increment, torque_limit)
+        if filtered:
+            for j in range(L):
+                y = W1M[j] + k7[j] * lag_state[j]
+                ME[j] = _torque(ME[j], y, y_prev[j], DMS[j], DDMS[j], kp[j], ki[j], k1[j], k4[j],
+                                wr, Ts, torque_limit)  # fmt: skip
+                y_prev[j] = y
+        else:  # Structure 1: k7 = +0 and z = +0, so k7·z + w1 is w1 + 0.0, exactly
+            for j in range(L):
+                y = W1M[j] + 0.0
+                ME[j] = _torque(ME[j], y, y_prev[j], DMS[j], DDMS[j], kp[j], ki[j], k1[j], k4[j],
+                                wr, Ts, torque_limit)  # fmt: skip
+                y_prev[j] = y
+        # The peak and the tail never hold −0.0 or NaN, so `x + 0.0` is x; it keeps LLVM from
+        # turning "store back the old value" into a masked store (slow on AMD cores).
         if k % PEAK_STRIDE == 0:
             for j in range(L):
-                PEAK[j] = _larger(PEAK[j], abs(X1[j]) + abs(X2[j]))
+                PEAK[j] = _larger(PEAK[j] + 0.0, abs(X1[j]) + abs(X2[j]))
         if k >= tail_start:
             for j in range(L):
-                TAIL[j] = _larger(TAIL[j], abs(ME[j]))
+                TAIL[j] = _larger(TAIL[j] + 0.0, abs(ME[j]))
         if do_record:
             for m in range(M):
                 for i in range(n):
@@ -197,8 +210,24 @@ def closed_loop(
                     record[2, m, i, k] = me_state[m, i]
                     record[3, m, i, k] = x3[m, i]
                     record[4, m, i, k] = o2[m * n + i]
-        # 4. the six terms of eq. (23) at this sample
-        _accumulate(sums, x1, x2, me_state, wr, ml, squared)
+        # 4. the six terms of eq. (23) at this sample (inertia 0 nominal, inertia 1 robust)
+        if squared:
+            _add_squares(S0, S1, S2, S3, S4, S5, W1, W2, MN, V1, V2, MR, wr, ml, M > 1)
+        elif M > 1:
+            for i in range(n):  # every input read before the first sum is written
+                w1, w2, me, v1, v2, mf = W1[i], W2[i], MN[i], V1[i], V2[i], MR[i]
+                S0[i] += abs(wr - w2)
+                S1[i] += abs(w1 - w2)
+                S4[i] += abs(me - ml)
+                S2[i] += abs(w1 - v1)
+                S3[i] += abs(w2 - v2)
+                S5[i] += abs(mf - ml)
+        else:
+            for i in range(n):
+                w1, w2, me = W1[i], W2[i], MN[i]
+                S0[i] += abs(wr - w2)
+                S1[i] += abs(w1 - w2)
+                S4[i] += abs(me - ml)
         # 5. observer (eq. 17) and plant (eq. 1) over one held sample
         for j in range(L):
             e1 = o1[j]
@@ -218,15 +247,24 @@ def closed_loop(
             g00, g01 = gam[m, 0, 0], gam[m, 0, 1]
             g10, g11 = gam[m, 1, 0], gam[m, 1, 1]
             g20, g21 = gam[m, 2, 0], gam[m, 2, 1]
-            V1, V2, V3, VM = x1[m], x2[m], x3[m], me_state[m]
             for i in range(n):
-                w1 = V1[i]
-                w2 = V2[i]
-                ms = V3[i]
-                me = VM[i]
-                V1[i] = p00 * w1 + p01 * w2 + p02 * ms + g00 * me + g01 * ml
-                V2[i] = p10 * w1 + p11 * w2 + p12 * ms + g10 * me + g11 * ml
-                V3[i] = p20 * w1 + p21 * w2 + p22 * ms + g20 * me + g21 * ml
+                w1 = x1[m, i]
+                w2 = x2[m, i]
+                ms = x3[m, i]
+                me = me_state[m, i]
+                x1[m, i] = p00 * w1 + p01 * w2 + p02 * ms + g00 * me + g01 * ml
+                x2[m, i] = p10 * w1 + p11 * w2 + p12 * ms + g10 * me + g11 * ml
+                x3[m, i] = p20 * w1 + p21 * w2 + p22 * ms + g20 * me + g21 * ml
+    sums[:, :] = terms
+    peak_speed[:, :] = peak
+    tail_torque[:, :] = tail
+
+
+@njit(cache=True, inline="always", fastmath=FLOAT_FLAGS)
+def _torque(me, y, y_prev, dms, ddms, kp, ki, k1, k4, wr, Ts, limit):
+    """One lane's controller step: the clamped torque after ``me`` (velocity form, eqs. 2-3)."""
+    increment = Ts * (ki * (wr - y) - k1 * dms - k4 * ddms) - kp * (y - y_prev)
+    return _clamp(me + increment, limit)
 
 
 # Python's min/max compile to a branchy switch that keeps a loop scalar; these selects
@@ -244,25 +282,23 @@ def _larger(current, value):
     return value if value > current else current
 
 
-@njit(cache=True, inline="always", fastmath=FLOAT_FLAGS)
-def _error(value, squared):
-    return value * value if squared else abs(value)
+# Explicitly without fast-math flags: a callee left unset inherits its caller's FMA contraction,
+# and each square is rounded before it is added (as it was when both kinds shared one loop).
+@njit(cache=True, fastmath=False)
+def _add_squares(S0, S1, S2, S3, S4, S5, W1, W2, MN, V1, V2, MR, wr, ml, robust):
+    """Add one sample's six squared terms of eq. (23) (only the three nominal ones without a
+    ``robust`` inertia)."""
+    for i in range(S0.shape[0]):
+        S0[i] += _square(wr - W2[i])
+        S1[i] += _square(W1[i] - W2[i])
+        S4[i] += _square(MN[i] - ml)
+    if robust:
+        for i in range(S0.shape[0]):
+            S2[i] += _square(W1[i] - V1[i])
+            S3[i] += _square(W2[i] - V2[i])
+            S5[i] += _square(MR[i] - ml)
 
 
-@njit(cache=True, inline="always", fastmath=FLOAT_FLAGS)
-def _accumulate(sums, w1, w2, me, wr, ml, squared):
-    """Add one sample's six terms of eq. (23); inertia 0 is nominal, inertia 1 the robust one."""
-    n = sums.shape[1]
-    S0, S1, S4 = sums[0], sums[1], sums[4]
-    W1, W2, ME = w1[0], w2[0], me[0]
-    for i in range(n):
-        S0[i] += _error(wr - W2[i], squared)
-        S1[i] += _error(W1[i] - W2[i], squared)
-        S4[i] += _error(ME[i] - ml, squared)
-    if w1.shape[0] > 1:
-        S2, S3, S5 = sums[2], sums[3], sums[5]
-        V1, V2, MF = w1[1], w2[1], me[1]
-        for i in range(n):
-            S2[i] += _error(W1[i] - V1[i], squared)
-            S3[i] += _error(W2[i] - V2[i], squared)
-            S5[i] += _error(MF[i] - ml, squared)
+@njit(cache=True, inline="always", fastmath=False)
+def _square(value):
+    return value * value
