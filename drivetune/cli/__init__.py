@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import os
 import sys
 from collections.abc import Sequence
 
@@ -77,11 +78,38 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; return the process exit code."""
+def main(argv: Sequence[str] | None = None, *, exit_process: bool = False) -> int:
+    """Run the CLI; return the process exit code.
+
+    ``exit_process`` (the console script): a command registered with ``fast_exit=True`` — one that
+    only computes and prints, leaving no file or connection to close — ends the process once its
+    output is flushed, skipping the interpreter's teardown (about 0.3 s once numba is loaded).
+    """
     arguments = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser(arguments)
     args = parser.parse_args(arguments)
+    code = _run(args)
+    if exit_process and getattr(args, "fast_exit", False):
+        _exit_now(code)
+    return code
+
+
+def run() -> None:
+    """The ``drivetune`` console script and ``python -m drivetune``."""
+    raise SystemExit(main(exit_process=True))
+
+
+def _exit_now(code: int) -> None:
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # the reader went away, or the stream is closed
+            pass
+    os._exit(code)
+
+
+def _run(args: argparse.Namespace) -> int:
     logging.basicConfig(
         level=logging.DEBUG if args.verbose else logging.INFO,
         format="%(asctime)s %(levelname)s %(name)s: %(message)s",

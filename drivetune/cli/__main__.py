@@ -2,6 +2,6 @@
 
 from __future__ import annotations
 
-from drivetune.cli import main
+from drivetune.cli import run
 
-raise SystemExit(main())
+run()

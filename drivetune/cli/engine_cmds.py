@@ -7,18 +7,16 @@ table, or JSON with ``--json``.
 from __future__ import annotations
 
 import argparse
-import csv
 import dataclasses
 import math
 import sys
-import warnings
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from drivetune.cli.arguments import integer_in
-from drivetune.cli.output import emit_json, emit_scores_json, format_table
+from drivetune.cli.candidates import read_by_row, read_candidates, score_candidates
+from drivetune.cli.output import ScoresJsonWriter, emit_json, format_table
 from drivetune.cli.problem_file import add_problem_argument, structure_of
 from drivetune.engine import (
     GAIN_NAMES,
@@ -162,66 +160,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _read_candidates(path: str, structure: int) -> np.ndarray:
-    """The CSV's candidates as an ``(n, d)`` array in gain order.
-
-    The numbers are parsed by numpy's C reader; a file it refuses, or one holding a non-finite
-    value, is read again row by row for a message naming the line.
-    """
-    try:
-        with Path(path).open(newline="") as handle:
-            header = [h.strip() for h in next(csv.reader(handle), [])]
-            columns = _gain_columns(path, header, structure)
-            try:
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore")  # an empty body is handled below
-                    values = np.loadtxt(handle, delimiter=",", ndmin=2, dtype=np.float64)
-            except ValueError:
-                values = None
-    except OSError as exc:
-        raise _Error(f"--candidates: cannot read {path}: {exc.strerror}") from None
-    if (
-        values is None
-        or values.shape[1] != len(header)
-        or not np.all(np.isfinite(values[:, columns]))
-    ):
-        return _read_candidates_by_row(path, structure)
-    if values.shape[0] == 0:
-        raise _Error(f"{path}: no candidate rows")
-    return np.ascontiguousarray(values[:, columns])
-
-
-def _gain_columns(path: str, header: list[str], structure: int) -> list[int]:
-    """Column index of each gain in the CSV header; unknown or missing gains raise."""
-    names = GAIN_NAMES[structure]
-    unknown = sorted(set(header) - set(names))
-    missing = [n for n in names if n not in header]
-    if unknown:
-        raise _Error(
-            f"{path}: unknown gain column {unknown[0]!r} for structure {structure} {names}"
-        )
-    if missing:
-        raise _Error(f"{path}: missing gain column {missing[0]!r} for structure {structure}")
-    return [header.index(n) for n in names]
+    """The CSV's candidates as an ``(n, d)`` array in gain order (:mod:`.candidates`)."""
+    return read_candidates(path, structure)
 
 
 def _read_candidates_by_row(path: str, structure: int) -> np.ndarray:
-    names = GAIN_NAMES[structure]
-    try:
-        with Path(path).open(newline="") as handle:
-            reader = csv.DictReader(handle)
-            _gain_columns(path, [h.strip() for h in (reader.fieldnames or [])], structure)
-            rows = []
-            for line, row in enumerate(reader, start=2):
-                clean = {k.strip(): v for k, v in row.items() if k is not None}
-                try:
-                    rows.append([_number((clean[n] or "").strip()) for n in names])
-                except argparse.ArgumentTypeError as exc:
-                    raise _Error(f"{path}: line {line}: {exc}") from None
-    except OSError as exc:
-        raise _Error(f"--candidates: cannot read {path}: {exc.strerror}") from None
-    if not rows:
-        raise _Error(f"{path}: no candidate rows")
-    return np.array(rows)
+    """The same, read row by row: a bad value raises naming its line."""
+    return read_by_row(path, structure)
 
 
 def _problem(args: argparse.Namespace) -> Problem:
@@ -251,11 +196,19 @@ def _cmd_objective(args: argparse.Namespace) -> int:
             print(f"J = {J:.6f}  stable = {stable}")
         return 0
     threads = args.threads if args.threads is not None else engine_threads()
-    scored = problem.evaluate(_read_candidates(args.candidates, problem.structure), threads=threads)
+    batches = score_candidates(problem, args.candidates, threads)
     if args.json:
-        emit_scores_json(scored.J, scored.stable)
+        writer = ScoresJsonWriter()
+        for scores in batches:
+            writer.write(scores.J, scores.stable)
+        writer.close()
         return 0
-    pairs = zip(scored.J.tolist(), scored.stable.tolist(), strict=True)
+    every = list(batches)
+    pairs = zip(
+        np.concatenate([b.J for b in every]).tolist(),
+        np.concatenate([b.stable for b in every]).tolist(),
+        strict=True,
+    )
     rows = [[i + 1, j, s] for i, (j, s) in enumerate(pairs)]
     print(format_table(["row", "J", "stable"], rows))
     return 0
@@ -416,7 +369,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=integer_in(0), help="noise seed (default 0)")
     p.add_argument("--t-end", type=_number, help="horizon (s, default 2)")
     _loop_arguments(p, with_problem=True)
-    p.set_defaults(handler=_cmd_simulate)
+    p.set_defaults(handler=_cmd_simulate, fast_exit=True)
 
     p = subparsers.add_parser(
         "objective",
@@ -435,7 +388,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="threads for --candidates (default: DRIVETUNE_ENGINE_THREADS, else all cores)",
     )
     _loop_arguments(p, with_problem=True)
-    p.set_defaults(handler=_cmd_objective)
+    p.set_defaults(handler=_cmd_objective, fast_exit=True)
 
     p = subparsers.add_parser("gains", help="pole-placement gains (eqs. 9-16)")
     p.add_argument("--structure", type=_structure, required=True)
@@ -443,7 +396,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--xi", type=_number, default=0.7, help="ξr")
     p.add_argument("--t2-scale", type=_number, default=1.0)
     p.add_argument("--json", action="store_true", help="print JSON")
-    p.set_defaults(handler=_cmd_gains)
+    p.set_defaults(handler=_cmd_gains, fast_exit=True)
 
     p = subparsers.add_parser(
         "poles", help="reduced poles and full-loop eigenvalues over a T2 sweep"
@@ -454,7 +407,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--t2-to", type=_number, default=5.0)
     p.add_argument("--steps", type=int, default=9)
     _loop_arguments(p)
-    p.set_defaults(handler=_cmd_poles)
+    p.set_defaults(handler=_cmd_poles, fast_exit=True)
 
     p = subparsers.add_parser("observer", help="observer settling time vs noise over ωo (Fig. 6d)")
     p.add_argument("--omega-from", type=_number, default=30.0)
@@ -465,11 +418,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true", help="print JSON")
-    p.set_defaults(handler=_cmd_observer)
+    p.set_defaults(handler=_cmd_observer, fast_exit=True)
 
     p = subparsers.add_parser("paper", help="the paper's evaluation: Table 1 under eq. (23)")
     p.add_argument("--json", action="store_true", help="print JSON")
-    p.set_defaults(handler=_cmd_paper)
+    p.set_defaults(handler=_cmd_paper, fast_exit=True)
 
 
 if __name__ == "__main__":  # pragma: no cover

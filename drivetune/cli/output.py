@@ -20,23 +20,40 @@ def emit_json(payload: Any) -> None:
     sys.stdout.write("\n")
 
 
-def emit_scores_json(J: np.ndarray, stable: np.ndarray) -> None:
-    """Write ``[{"J": …, "stable": …}, …]`` to stdout a few thousand rows at a time.
+class ScoresJsonWriter:
+    """Writes ``[{"J": …, "stable": …}, …]`` to stdout as batches of scores arrive.
 
     The same text :func:`emit_json` gives for the list of dicts, without building it whole:
     100,000 candidates stream out as they are formatted. A non-finite J is a bug and raises.
     """
-    out = sys.stdout
-    out.write("[")
-    for start in range(0, len(J), STREAM_ROWS):
-        chunk = []
-        stop = start + STREAM_ROWS
-        for j, s in zip(J[start:stop].tolist(), stable[start:stop].tolist(), strict=True):
-            if not math.isfinite(j):
-                raise ValueError(f"Out of range float values are not JSON compliant: {j!r}")
-            chunk.append(f'{{"J": {j!r}, "stable": {"true" if s else "false"}}}')
-        out.write((", " if start else "") + ", ".join(chunk))
-    out.write("]\n")
+
+    def __init__(self) -> None:
+        self._started = False
+
+    def write(self, J: np.ndarray, stable: np.ndarray) -> None:
+        """Append one batch's rows (a few thousand per ``write`` call to stdout)."""
+        out = sys.stdout
+        for start in range(0, len(J), STREAM_ROWS):
+            stop = start + STREAM_ROWS
+            chunk = []
+            for j, s in zip(J[start:stop].tolist(), stable[start:stop].tolist(), strict=True):
+                if not math.isfinite(j):
+                    raise ValueError(f"Out of range float values are not JSON compliant: {j!r}")
+                chunk.append(f'{{"J": {j!r}, "stable": {"true" if s else "false"}}}')
+            if chunk:
+                out.write((", " if self._started else "[") + ", ".join(chunk))
+                self._started = True
+
+    def close(self) -> None:
+        """End the array (``[]`` when no row was written)."""
+        sys.stdout.write(("]" if self._started else "[]") + "\n")
+
+
+def emit_scores_json(J: np.ndarray, stable: np.ndarray) -> None:
+    """Write ``[{"J": …, "stable": …}, …]`` to stdout a few thousand rows at a time."""
+    writer = ScoresJsonWriter()
+    writer.write(J, stable)
+    writer.close()
 
 
 def _cell(value: Any) -> str:

@@ -7,6 +7,9 @@ It passes the API's checks: the study spec's rules for a problem (an object of a
 with ``structure`` 1, 2 or 3, finite JSON) and the engine's full validation through
 :func:`drivetune.service.submission.describe_for_submission`. Any refusal is a one-line
 :class:`~drivetune.cli.CliError` naming the file and the field.
+
+The validation stack (pydantic, the study spec, the service's problem checks) loads only when a
+file is given: a command run with ``--structure`` alone starts without it.
 """
 
 from __future__ import annotations
@@ -16,11 +19,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from pydantic import ValidationError
-
 from drivetune.cli import CliError
-from drivetune.jobs.spec import parse_spec
-from drivetune.service.submission import InvalidProblem, describe_for_submission
 
 __all__ = ["add_problem_argument", "load_problem", "structure_of"]
 
@@ -64,6 +63,11 @@ def load_problem(path: str) -> dict[str, Any]:
         raise CliError(f"--problem: {path}: {exc}") from None
     if not isinstance(data, dict):
         raise CliError(f"--problem: {path} must hold a JSON object, got {type(data).__name__}")
+    from pydantic import ValidationError
+
+    from drivetune.jobs.spec import parse_spec
+    from drivetune.service.submission import InvalidProblem, describe_for_submission
+
     try:
         parse_spec(
             {"problem": data, "optimizer": {"name": "bioa"}, "budget": {"max_evals": 1}},

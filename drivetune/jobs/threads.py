@@ -5,26 +5,17 @@ the layers that call it resolve it here. When the variable is unset, each caller
 default: all cores for the CLI and the API's synchronous analysis routes, 1 inside queue
 workers (they scale by processes, one core each). Read at each call, so a test or an operator
 can change it at any time.
+
+The setting's pydantic model lives in :mod:`drivetune.jobs.thread_settings` and loads on the
+first call of :func:`engine_threads`: ``drivetune objective --threads N`` starts without pydantic.
 """
 
 from __future__ import annotations
 
 import os
 
-from pydantic import Field
-from pydantic_settings import BaseSettings, SettingsConfigDict
-
 #: Largest accepted thread count (a typo such as 10000 is refused rather than obeyed).
 MAX_ENGINE_THREADS = 1024
-
-
-class EngineThreadSettings(BaseSettings):
-    """``engine_threads`` (``DRIVETUNE_ENGINE_THREADS``): threads per engine call; unset: the
-    caller's default."""
-
-    model_config = SettingsConfigDict(env_prefix="DRIVETUNE_", extra="ignore")
-
-    engine_threads: int | None = Field(default=None, ge=1, le=MAX_ENGINE_THREADS)
 
 
 def available_cores() -> int:
@@ -48,7 +39,11 @@ def engine_threads(default: int | None = None) -> int:
     pydantic.ValidationError
         (a ``ValueError``) when the variable is not a whole number in ``[1, 1024]``.
     """
-    configured = EngineThreadSettings().engine_threads
+    configured = None
+    if any(name.upper() == "DRIVETUNE_ENGINE_THREADS" for name in os.environ):  # as pydantic
+        from drivetune.jobs.thread_settings import EngineThreadSettings
+
+        configured = EngineThreadSettings().engine_threads
     if configured is not None:
         return configured
     return available_cores() if default is None else default

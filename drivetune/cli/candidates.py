@@ -1,0 +1,175 @@
+"""``drivetune objective --candidates FILE.csv``: the file read in chunks, scored as it is read.
+
+The CSV's header names the gains (any order, spaces around names allowed); each further line is
+one candidate. Lines are parsed a chunk at a time by numpy's C reader; a chunk it refuses, or one
+holding a non-finite value, sends the whole file to the row-by-row reader, whose message names
+the line. Every line is read and checked before the first score is printed, so bad input prints
+one error line and nothing on stdout.
+
+How the work is spread (``threads`` engine threads):
+
+- ``threads == 1``: this thread does everything in turn — read the file, score each chunk, write
+  its scores. One core.
+- ``threads > 1``: each chunk is scored on a pool of ``threads`` engine threads (one chunk per
+  thread at a time, the compiled kernels release the GIL) while this thread reads the following
+  chunks and, once the file is read, writes each chunk's scores as they arrive. So ``threads``
+  engine threads plus this reader/writer thread share the cores.
+
+Scores do not depend on the chunks or the threads (a candidate's arithmetic is its own), so the
+output is byte for byte the same for every thread count.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import itertools
+import math
+import sys
+import warnings
+from collections.abc import Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from drivetune.cli import CliError
+from drivetune.engine import GAIN_NAMES, Problem, Scores
+from drivetune.engine.errors import EngineError
+from drivetune.engine.simulation import gain_matrix
+
+#: Lines parsed per chunk. numpy's reader holds the GIL while it parses, so a chunk is kept
+#: short (a few milliseconds) to let the engine threads through between chunks.
+CHUNK_ROWS = 2048
+#: The interpreter's thread switch interval while engine threads wait on this thread: a waiting
+#: engine thread (between two kernel calls it needs the GIL) gets it within this many seconds
+#: instead of Python's default 5 ms.
+SWITCH_INTERVAL = 0.0005
+
+
+class _RowByRow(Exception):
+    """numpy refused a chunk (or it holds a non-finite value): read the file row by row."""
+
+
+def gain_columns(path: str, header: list[str], structure: int) -> list[int]:
+    """Column index of each gain in the CSV header; unknown or missing gains raise."""
+    names = GAIN_NAMES[structure]
+    unknown = sorted(set(header) - set(names))
+    missing = [n for n in names if n not in header]
+    if unknown:
+        raise CliError(
+            f"{path}: unknown gain column {unknown[0]!r} for structure {structure} {names}"
+        )
+    if missing:
+        raise CliError(f"{path}: missing gain column {missing[0]!r} for structure {structure}")
+    return [header.index(n) for n in names]
+
+
+def _number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return value
+
+
+def read_by_row(path: str, structure: int) -> np.ndarray:
+    """The CSV's candidates read with the csv module; a bad value raises naming its line."""
+    names = GAIN_NAMES[structure]
+    try:
+        with Path(path).open(newline="") as handle:
+            reader = csv.DictReader(handle)
+            gain_columns(path, [h.strip() for h in (reader.fieldnames or [])], structure)
+            rows = []
+            for line, row in enumerate(reader, start=2):
+                clean = {k.strip(): v for k, v in row.items() if k is not None}
+                try:
+                    rows.append([_number((clean[n] or "").strip()) for n in names])
+                except argparse.ArgumentTypeError as exc:
+                    raise CliError(f"{path}: line {line}: {exc}") from None
+    except OSError as exc:
+        raise CliError(f"--candidates: cannot read {path}: {exc.strerror}") from None
+    if not rows:
+        raise CliError(f"{path}: no candidate rows")
+    return np.array(rows)
+
+
+def read_chunks(path: str, structure: int, rows: int = CHUNK_ROWS) -> Iterator[np.ndarray]:
+    """The CSV's candidates as ``(≤ rows, d)`` arrays in gain order, in file order.
+
+    Raises :class:`_RowByRow` when numpy's reader refuses a chunk, a chunk has the wrong number
+    of columns or a non-finite value, or the file holds no candidate at all.
+    """
+    try:
+        with Path(path).open(newline="") as handle:
+            header = [h.strip() for h in next(csv.reader(handle), [])]
+            columns = gain_columns(path, header, structure)
+            found = False
+            while lines := list(itertools.islice(handle, rows)):
+                try:
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore")  # blank or comment lines only
+                        values = np.loadtxt(lines, delimiter=",", ndmin=2, dtype=np.float64)
+                except ValueError:
+                    raise _RowByRow from None
+                if values.shape[0] == 0:
+                    continue
+                if values.shape[1] != len(header) or not np.all(np.isfinite(values[:, columns])):
+                    raise _RowByRow
+                found = True
+                yield np.ascontiguousarray(values[:, columns])
+    except OSError as exc:
+        raise CliError(f"--candidates: cannot read {path}: {exc.strerror}") from None
+    if not found:
+        raise _RowByRow
+
+
+def read_candidates(path: str, structure: int) -> np.ndarray:
+    """The CSV's candidates as one ``(n, d)`` array in gain order."""
+    try:
+        return np.concatenate(list(read_chunks(path, structure)))
+    except _RowByRow:
+        return read_by_row(path, structure)
+
+
+def _chunks_of(X: np.ndarray, rows: int = CHUNK_ROWS) -> list[np.ndarray]:
+    return [X[start : start + rows] for start in range(0, len(X), rows)]
+
+
+def score_candidates(problem: Problem, path: str, threads: int) -> Iterator[Scores]:
+    """Scores of the file's candidates, a chunk at a time in file order (see the module doc).
+
+    Nothing is yielded before the whole file has been read and every gain checked; a bad gain
+    is reported as for the whole file at once (its first offending gain in gain order).
+    """
+    structure = problem.structure
+    if threads == 1:
+        X = read_candidates(path, structure)
+        gain_matrix(structure, X)
+        for chunk in _chunks_of(X):
+            yield problem.evaluate(chunk)
+        return
+    interval = sys.getswitchinterval()
+    pool = ThreadPoolExecutor(max_workers=threads, thread_name_prefix="drivetune-engine")
+    futures: list[Future[Scores]] = []
+    try:
+        sys.setswitchinterval(SWITCH_INTERVAL)
+        try:
+            for chunk in read_chunks(path, structure):
+                gain_matrix(structure, chunk)
+                futures.append(pool.submit(problem.evaluate, chunk))
+        except (_RowByRow, EngineError):
+            for future in futures:
+                future.cancel()
+            X = read_candidates(path, structure)  # the row reader names a bad line
+            gain_matrix(structure, X)  # the whole file's first bad gain
+            futures = [pool.submit(problem.evaluate, chunk) for chunk in _chunks_of(X)]
+        for future in futures:
+            yield future.result()
+    finally:
+        for future in futures:
+            future.cancel()
+        pool.shutdown(wait=True)
+        sys.setswitchinterval(interval)
