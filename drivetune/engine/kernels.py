@@ -229,17 +229,22 @@ def closed_loop(
                 S1[i] += abs(w1 - w2)
                 S4[i] += abs(me - ml)
         # 5. observer (eq. 17) and plant (eq. 1) over one held sample
-        for j in range(L):
+        for j in range(L):  # column by column: four sums live, one input at a time
             e1 = o1[j]
+            r0, r1, r2, r3 = a00 * e1, a10 * e1, a20 * e1, a30 * e1
             e2 = o2[j]
+            r0, r1, r2, r3 = r0 + a01 * e2, r1 + a11 * e2, r2 + a21 * e2, r3 + a31 * e2
             e3 = o3[j]
+            r0, r1, r2, r3 = r0 + a02 * e3, r1 + a12 * e3, r2 + a22 * e3, r3 + a32 * e3
             e4 = o4[j]
+            r0, r1, r2, r3 = r0 + a03 * e4, r1 + a13 * e4, r2 + a23 * e4, r3 + a33 * e4
             me = ME[j]
+            r0, r1, r2, r3 = r0 + b00 * me, r1 + b10 * me, r2 + b20 * me, r3 + b30 * me
             w1m = W1M[j]
-            o1[j] = a00 * e1 + a01 * e2 + a02 * e3 + a03 * e4 + b00 * me + b01 * w1m
-            o2[j] = a10 * e1 + a11 * e2 + a12 * e3 + a13 * e4 + b10 * me + b11 * w1m
-            o3[j] = a20 * e1 + a21 * e2 + a22 * e3 + a23 * e4 + b20 * me + b21 * w1m
-            o4[j] = a30 * e1 + a31 * e2 + a32 * e3 + a33 * e4 + b30 * me + b31 * w1m
+            o1[j] = r0 + b01 * w1m
+            o2[j] = r1 + b11 * w1m
+            o3[j] = r2 + b21 * w1m
+            o4[j] = r3 + b31 * w1m
         for m in range(M):
             p00, p01, p02 = phi[m, 0, 0], phi[m, 0, 1], phi[m, 0, 2]
             p10, p11, p12 = phi[m, 1, 0], phi[m, 1, 1], phi[m, 1, 2]
@@ -247,14 +252,18 @@ def closed_loop(
             g00, g01 = gam[m, 0, 0], gam[m, 0, 1]
             g10, g11 = gam[m, 1, 0], gam[m, 1, 1]
             g20, g21 = gam[m, 2, 0], gam[m, 2, 1]
-            for i in range(n):
+            for i in range(n):  # column by column, as the observer
                 w1 = x1[m, i]
+                r0, r1, r2 = p00 * w1, p10 * w1, p20 * w1
                 w2 = x2[m, i]
+                r0, r1, r2 = r0 + p01 * w2, r1 + p11 * w2, r2 + p21 * w2
                 ms = x3[m, i]
+                r0, r1, r2 = r0 + p02 * ms, r1 + p12 * ms, r2 + p22 * ms
                 me = me_state[m, i]
-                x1[m, i] = p00 * w1 + p01 * w2 + p02 * ms + g00 * me + g01 * ml
-                x2[m, i] = p10 * w1 + p11 * w2 + p12 * ms + g10 * me + g11 * ml
-                x3[m, i] = p20 * w1 + p21 * w2 + p22 * ms + g20 * me + g21 * ml
+                r0, r1, r2 = r0 + g00 * me, r1 + g10 * me, r2 + g20 * me
+                x1[m, i] = r0 + g01 * ml
+                x2[m, i] = r1 + g11 * ml
+                x3[m, i] = r2 + g21 * ml
     sums[:, :] = terms
     peak_speed[:, :] = peak
     tail_torque[:, :] = tail
