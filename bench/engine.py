@@ -4,10 +4,12 @@ baselines, at every batch size, on one thread and on all cores.
 Default problem: Structure 1, two inertias × 2 s at 2 kHz = 8,000 controller steps (lane-samples)
 per evaluation. Sections of the output:
 
-1. the machine: CPU, vector width, a measured clock, and the kernel's arithmetic limit;
-2. what LLVM emits for the kernel (zmm = 512-bit, ymm = 256-bit packed FMAs; the engine asks
-   for 512-bit vectors on AVX-512 hosts) and the rate with LLVM's default 256-bit preference,
-   measured in a child process (``NUMBA_CPU_FEATURES`` = the plain host features);
+1. the machine: CPU, its vector width (host features) and nominal pipes, a measured clock and
+   measured per-instruction costs, and the kernel's limit: FMA, add, load and store counts per
+   vector of lanes and sample, counted in the compiled loops, against the pipes and ports;
+2. what LLVM emits for the kernel (zmm = 512-bit, ymm = 256-bit packed FMAs; on AVX-512 hosts
+   the engine asks for 512-bit vectors and the rate with LLVM's default 256-bit preference is
+   measured in a child process, ``NUMBA_CPU_FEATURES`` = the plain host features);
 3. block sizes at a large batch (how ``DEFAULT_BLOCK`` was chosen);
 4. kernel only (``run_batch``) and with the linear growth test (``Problem.evaluate``) at batch
    1, 32, 256, 4,096 and 100,000, threads 1 and all: wall-clock rate and rate per CPU-second
@@ -15,12 +17,12 @@ per evaluation. Sections of the output:
 5. baselines: a plain numpy loop over the same ZOH matrices (``bench/numpy_loop.py``, the fair
    "written by hand" one) and ``solve_ivp`` between samples (``tests/reference.py``);
 6. ``drivetune objective --candidates FILE.csv --json`` end to end with 100,000 candidates,
-   ``--threads 1`` and all cores.
+   ``--threads 1`` and all cores, the start-up and the parts of the work, and Amdahl's bound.
 
 Rates are medians of ``--repeats``; ratios are taken within this one run. The load average is
 printed before and after.
 
-    .venv/bin/python bench/engine.py [--repeats 5] [--quick] [--json]
+    .venv/bin/python bench/engine.py [--repeats 5] [--quick] [--json] [--loops]
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ import importlib.util
 import json
 import os
 import re
+import resource
 import statistics
 import subprocess
 import sys
@@ -37,6 +40,7 @@ import tempfile
 import time
 from collections import Counter
 from pathlib import Path
+from typing import NamedTuple
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "bench"
@@ -55,6 +59,7 @@ def _bench_module(name: str):
 import numpy as np  # noqa: E402
 from numba import njit  # noqa: E402
 
+from drivetune.cli.candidates import CHUNK_ROWS  # noqa: E402
 from drivetune.engine import Problem, kernels  # noqa: E402
 from drivetune.engine.blocks import DEFAULT_BLOCK  # noqa: E402
 from drivetune.engine.simulation import gain_matrix, run_batch  # noqa: E402
@@ -64,23 +69,98 @@ from tests.reference import reference_objective  # noqa: E402
 numpy_objective = _bench_module("numpy_loop").numpy_objective
 
 BATCHES = (1, 32, 256, 4096, 100_000)
-#: Vector-ALU operations per lane and sample in the Structure 1 kernel, counted from its source
-#: (an FMA is one operation): controller 11, eq. (23) terms 9 (3 per lane), observer 24
-#: (4 rows × 6), plant 15 (3 rows × 5), peak and tail checks ≈ 1.
-OPS_PER_LANE_SAMPLE = 60
-#: 512-bit FMA-capable ports of a server core with AVX-512 (Skylake-SP and later: two).
-FMA_PORTS_512 = 2
+
+
+class Stage(NamedTuple):
+    """One vectorised loop of the Structure 1 kernel: vector instructions per vector of lanes.
+
+    Counted in the loops LLVM emits on this project's AVX2 host (``--loops`` prints them from a
+    fresh compile, to recount after a kernel change); constants that do not fit the 16 vector
+    registers are loads (memory operands). ``per`` is how often the loop runs per sample.
+    """
+
+    name: str
+    per: str
+    fma: float  # FMA and multiply: the FMA pipes
+    add: float  # add, subtract, min, max: the FP add pipes
+    logic: float  # and (|x|), compare, blend: any FP pipe
+    loads: float
+    stores: float
+
+
+#: Per 256-bit vector of lanes (4 lane-samples). The eq. (23) loop runs over candidates and
+#: serves both inertias, so its per-candidate-vector counts are halved here.
+STAGES = (
+    Stage("controller (eqs. 2-3)", "every sample", 5, 6, 0, 9, 2),
+    Stage("peak |w1| + |w2|", "every 8th sample", 0, 2, 4, 3.5, 1),
+    Stage("tail max |me|", "last 5% of samples", 0, 1, 3, 2.25, 1),
+    Stage("eq. (23) terms", "every sample", 0, 6, 3, 6.5, 3),
+    Stage("observer (eq. 17)", "every sample", 24, 0, 0, 19, 4),
+    Stage("plant (eq. 1)", "every sample", 12, 3, 0, 7, 3),
+)
+_STAGE_WEIGHT = {"every sample": 1.0, "every 8th sample": 1 / 8, "last 5% of samples": 0.05}
 
 
 def load_average() -> str:
     return " ".join(f"{v:.2f}" for v in os.getloadavg())
 
 
-def cpu_name() -> str:
+def cpu_info() -> dict[str, str]:
+    """The first processor's ``/proc/cpuinfo`` fields (model name, vendor_id, cpu family, ...)."""
+    info: dict[str, str] = {}
     for line in Path("/proc/cpuinfo").read_text().splitlines():
-        if line.startswith("model name"):
-            return line.split(":", 1)[1].strip()
-    return "unknown"
+        if not line.strip():
+            break
+        key, _, value = line.partition(":")
+        info[key.strip()] = value.strip()
+    return info
+
+
+def cpu_name() -> str:
+    return cpu_info().get("model name", "unknown")
+
+
+def host_features() -> set[str]:
+    import llvmlite.binding as llvm
+
+    return {f[1:] for f in llvm.get_host_cpu_features().flatten().split(",") if f[:1] == "+"}
+
+
+class Core(NamedTuple):
+    """A core's nominal vector resources per cycle (vendor optimisation guides)."""
+
+    name: str
+    doubles: int  # vector width the kernel is compiled for, in doubles
+    fma_pipes: int  # FMA and multiply
+    add_pipes: int  # FP add/min/max (0: on the FMA pipes)
+    fp_pipes: int  # every FP vector pipe (logic, compare and blend run on any)
+    loads: int  # vector loads per cycle
+    stores: int  # vector stores per cycle
+
+    def describe(self) -> str:
+        bits = 64 * self.doubles
+        adds = (
+            f"{self.add_pipes} × {bits}-bit FP add pipes"
+            if self.add_pipes
+            else "FP adds on the FMA pipes"
+        )
+        return (
+            f"{self.fma_pipes} × {bits}-bit FMA/multiply pipes, {adds}; {self.loads} × "
+            f"{bits}-bit loads and {self.stores} × {bits}-bit store per cycle"
+        )
+
+
+def core_resources(info: dict[str, str], features: set[str]) -> Core:
+    """The nominal resources of this host's core, by vendor, family and vector features."""
+    vendor, family = info.get("vendor_id", ""), int(info.get("cpu family", "0") or 0)
+    if vendor == "AuthenticAMD" and family == 25 and "avx512f" not in features:
+        return Core("Zen 3", 4, 2, 2, 4, 2, 1)
+    if vendor == "AuthenticAMD" and family in (25, 26):  # Zen 4/5: 512-bit ops in two halves
+        return Core("Zen 4/5 (256-bit pipes)", 4, 2, 2, 4, 2, 1)
+    if "avx512f" in features:  # Skylake-SP and later server cores; the kernel compiles to ymm
+        return Core("AVX-512 server core (ymm code)", 4, 2, 0, 3, 2, 1)
+    doubles = 4 if "avx2" in features else 2
+    return Core("unknown core (assumed)", doubles, 2, 0, 3, 2, 1)
 
 
 @njit(fastmath={"contract"})
@@ -91,7 +171,8 @@ def _dependent_fma_chain(count, a, b, c):  # pragma: no cover - timed only
 
 
 def measured_clock_ghz() -> float:
-    """Clock from a chain of dependent FMAs (4 cycles each on Skylake-SP and later cores)."""
+    """Clock from a chain of dependent FMAs (4 cycles each on Skylake-SP and later cores and on
+    Zen 3 and later)."""
     _dependent_fma_chain(10, 1.0, 0.999, 1e-3)
     count = 20_000_000
     best = float("inf")
@@ -102,9 +183,144 @@ def measured_clock_ghz() -> float:
     return 4.0 * count / best / 1e9
 
 
-def kernel_vector_registers() -> dict[str, int]:
-    """Packed-double FMAs by register width in a fresh (uncached) compile of the kernel."""
+@njit(fastmath={"contract"})
+def _fma_throughput(A, reps, c0, c1):  # pragma: no cover - timed only
+    for _ in range(reps):  # 8 independent FMA chains per element, 1 load and 1 store
+        for i in range(A.size):
+            x = A[i]
+            a = x * c0 + c1
+            b = x * c1 + c0
+            c = x * c0 + c0
+            d = x * c1 + c1
+            for _ in range(6):
+                a = a * c0 + c1
+                b = b * c1 + c0
+                c = c * c0 + c1
+                d = d * c1 + c0
+            A[i] = (a + b) + (c + d)
+
+
+@njit
+def _load_throughput(A, B, C, D, E, F, out, reps):  # pragma: no cover - timed only
+    for _ in range(reps):  # 6 loads, 1 store, 5 adds per element
+        for i in range(out.size):
+            out[i] = ((A[i] + B[i]) + (C[i] + D[i])) + (E[i] + F[i])
+
+
+@njit
+def _store_throughput(A, B, C, D, reps):  # pragma: no cover - timed only
+    for r in range(reps):  # 4 stores per element, nothing read
+        v = r * 1.0
+        for i in range(A.size):
+            A[i] = v
+            B[i] = v
+            C[i] = v
+            D[i] = v
+
+
+def _aligned(n: int, offset: int) -> np.ndarray:
+    raw = np.zeros(n + 16)
+    start = (-raw.ctypes.data % 64) // 8 + offset // 8
+    return raw[start : start + n]
+
+
+def measured_vector_costs(clock_ghz: float, doubles: int) -> dict[str, float]:
+    """Cycles per vector instruction in L1-resident loops on this core (best of 5)."""
+    n, reps = 512, 20_000
+    vectors = n // doubles * reps
+
+    def best(f, *args) -> float:
+        f(*args)
+        times = []
+        for _ in range(5):
+            start = time.thread_time()
+            f(*args)
+            times.append(time.thread_time() - start)
+        return min(times) * clock_ghz * 1e9 / vectors
+
+    streams = [_aligned(n, 0) + 1.0 for _ in range(7)]
+    split = [_aligned(n, 16) for _ in range(4)]
+    return {
+        "fma": best(_fma_throughput, streams[0] * 0 + 0.5, reps, 0.999, 1e-3) / 28,
+        "load": best(_load_throughput, *streams, reps) / 6,
+        "store": best(_store_throughput, *streams[:4], reps) / 4,
+        "store_split": best(_store_throughput, *split, reps) / 4,
+    }
+
+
+def kernel_limit(clock_ghz: float, core: Core, steps: int) -> dict:
+    """The Structure 1 kernel's bound on ``core``: cycles per vector-sample on each resource."""
+    totals = {key: 0.0 for key in ("fma", "add", "logic", "loads", "stores")}
+    for stage in STAGES:
+        for key in totals:
+            totals[key] += _STAGE_WEIGHT[stage.per] * getattr(stage, key)
+    fp = totals["fma"] + totals["add"] + totals["logic"]
+    cycles = {
+        "FMA pipes": (totals["fma"] + (0 if core.add_pipes else totals["add"])) / core.fma_pipes,
+        "FP add pipes": totals["add"] / core.add_pipes if core.add_pipes else 0.0,
+        "all FP pipes": fp / core.fp_pipes,
+        "load ports": totals["loads"] / core.loads,
+        "store port": totals["stores"] / core.stores,
+    }
+    binding = max(cycles, key=cycles.__getitem__)
+    vector_samples = 2 * steps / core.doubles
+    per_eval = vector_samples * cycles[binding]
+    return {
+        "totals": totals,
+        "cycles": cycles,
+        "binding": binding,
+        "vector_samples": vector_samples,
+        "cycles_per_eval": per_eval,
+        "limit": clock_ghz * 1e9 / per_eval,
+        "fma_limit": clock_ghz * 1e9 / (vector_samples * cycles["FMA pipes"]),
+    }
+
+
+def vectorised_loops() -> list[tuple[str, dict[str, int]]]:
+    """Each single-block vector loop of a fresh compile: its vector instruction counts."""
     fresh = njit(nogil=True, fastmath=kernels.FLOAT_FLAGS)(kernels.closed_loop.py_func)
+    _run_fresh(fresh)
+    found = []
+    for asm in fresh.inspect_asm().values():
+        lines = asm.splitlines()
+        labels = {
+            line.rstrip(":"): i for i, line in enumerate(lines) if re.match(r"^\.LBB\S+:$", line)
+        }
+        for end, line in enumerate(lines):
+            jump = re.match(r"\s+j\w+\s+(\.LBB\S+)$", line)
+            if not jump or labels.get(jump.group(1), end) >= end:
+                continue
+            body = [b.strip() for b in lines[labels[jump.group(1)] + 1 : end + 1]]
+            body = [b for b in body if b and not b.startswith(".")]
+            if any(re.match(r"j\w+\s", b) for b in body[:-1]):
+                continue
+            if sum("mm" in b for b in body) < 4 or not any(re.search(r"[yz]mm", b) for b in body):
+                continue
+            counts: Counter[str] = Counter()
+            for b in body:
+                op = b.split()[0]
+                step = re.match(r"addq\s+\$(\d+), %r", b)
+                if step:
+                    counts["step"] = int(step.group(1))
+                if not op.startswith("v"):
+                    continue
+                if re.match(r"v(mov|maskmov)\w*\s+%[xyz]mm\d+, .*\(", b):
+                    counts["stores"] += 1
+                    continue
+                if "(" in b:
+                    counts["loads"] += 1
+                if re.match(r"vfn?m(add|sub)|vmul", op):
+                    counts["fma"] += 1
+                elif re.match(r"v(add|sub|max|min)[ps]d", op):
+                    counts["add"] += 1
+                elif re.match(r"v(and|or|xor|cmp|blend)", op):
+                    counts["logic"] += 1
+            found.append((jump.group(1), dict(counts)))
+    return found
+
+
+def _run_fresh(fresh) -> None:
+    """Run one default-problem batch through a freshly compiled (uncached) kernel."""
     problem = Problem(structure=1)
     X = gain_matrix(1, problem.bounds_array.mean(axis=1)[None, :])
     original = kernels.closed_loop
@@ -121,6 +337,12 @@ def kernel_vector_registers() -> dict[str, int]:
         )
     finally:
         kernels.closed_loop = original
+
+
+def kernel_vector_registers() -> dict[str, int]:
+    """Packed-double FMAs by register width in a fresh (uncached) compile of the kernel."""
+    fresh = njit(nogil=True, fastmath=kernels.FLOAT_FLAGS)(kernels.closed_loop.py_func)
+    _run_fresh(fresh)
     counts: Counter[str] = Counter()
     for asm in fresh.inspect_asm().values():
         for line in asm.splitlines():
@@ -195,55 +417,41 @@ def llvm_default_width_rate(batch: int) -> float | None:
     return json.loads(result.stdout.strip().splitlines()[-1])["cpu"]
 
 
+def _child_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def cli_end_to_end(threads_all: int, rng: np.random.Generator, repeats: int) -> dict:
-    """Wall time of ``python -m drivetune objective --candidates`` (100,000 rows) per setting."""
+    """``python -m drivetune objective --candidates`` (100,000 rows) per setting: the best wall
+    time of ``repeats`` runs and that run's CPU time, the start-up alone (a ``--gains`` run), and
+    the parts of the work measured in this process (read, score on one thread, write)."""
     problem = Problem(structure=1)
     lo, hi = problem.bounds_array.T
     X = rng.uniform(lo, hi, size=(100_000, lo.size))
     result: dict = {"candidates": len(X)}
+    command = [sys.executable, "-m", "drivetune", "objective", "--structure", "1", "--json"]
     with tempfile.TemporaryDirectory() as folder:
         csv_path = Path(folder) / "candidates.csv"
         np.savetxt(csv_path, X, delimiter=",", header="kp,ki,k1,k4", comments="", fmt="%.17g")
-        start_up = [
-            sys.executable,
-            "-m",
-            "drivetune",
-            "objective",
-            "--structure",
-            "1",
-            "--gains",
-            "kp=30,ki=155.1082,k1=0.1748,k4=0.00057",
-            "--json",
-        ]
+        settings = {
+            "start_up": ["--gains", "kp=30,ki=155.1082,k1=0.1748,k4=0.00057"],
+            "threads_1": ["--candidates", str(csv_path), "--threads", "1"],
+            "threads_all": ["--candidates", str(csv_path), "--threads", str(threads_all)],
+        }
         outputs = {}
-        for label, threads in (("start_up", None), ("threads_1", 1), ("threads_all", threads_all)):
-            argv = (
-                start_up
-                if threads is None
-                else [
-                    sys.executable,
-                    "-m",
-                    "drivetune",
-                    "objective",
-                    "--structure",
-                    "1",
-                    "--candidates",
-                    str(csv_path),
-                    "--json",
-                    "--threads",
-                    str(threads),
-                ]
-            )
-            times = []
-            for _ in range(repeats):
+        for _ in range(repeats):  # interleaved, so a burst of other work hits every setting
+            for label, extra in settings.items():
                 out_path = Path(folder) / f"{label}.json"
                 with out_path.open("w") as out:
-                    begin = time.perf_counter()
-                    subprocess.run(argv, stdout=out, check=True)
-                    times.append(time.perf_counter() - begin)
+                    begin, cpu = time.perf_counter(), _child_cpu()
+                    subprocess.run([*command, *extra], stdout=out, check=True)
+                    wall, cpu = time.perf_counter() - begin, _child_cpu() - cpu
+                if wall < result.get(label, float("inf")):
+                    result[label], result[f"{label}_cpu"] = wall, cpu
                 outputs[label] = out_path.read_bytes()
-            result[label] = min(times)
         result["identical_output"] = outputs["threads_1"] == outputs["threads_all"]
+        result["parts_cpu"] = _cli_parts(problem, str(csv_path))
     n = result["candidates"]
     for label in ("threads_1", "threads_all"):
         result[f"{label}_evals_per_s"] = n / result[label]
@@ -252,7 +460,41 @@ def cli_end_to_end(threads_all: int, rng: np.random.Generator, repeats: int) -> 
     result["speedup_after_start_up"] = (result["threads_1"] - result["start_up"]) / (
         result["threads_all"] - result["start_up"]
     )
+    # Amdahl: the start-up is serial; the rest (read, score, write) can at best spread over
+    # every core (the first chunk's read and the last chunk's write cannot overlap anything).
+    serial, work = result["start_up"], result["threads_1"] - result["start_up"]
+    result["amdahl_end_to_end"] = result["threads_1"] / (serial + work / threads_all)
+    # T1 / (S + W / c) = 1.8 with T1 = S + W  =>  S = W (1 - 1.8 / c) / 0.8
+    result["start_up_for_1_8"] = max(0.0, work * (1 - 1.8 / threads_all) / 0.8)
     return result
+
+
+def _cli_parts(problem: Problem, path: str) -> dict[str, float]:
+    """CPU seconds of the CLI's three parts, in this process: read the file, score it on one
+    thread, write the JSON (to /dev/null)."""
+    from drivetune.cli import candidates
+    from drivetune.cli.output import ScoresJsonWriter
+
+    start = time.process_time()
+    X = candidates.read_candidates(path, 1)
+    read = time.process_time() - start
+    problem.evaluate(X[:256])  # warm
+    start = time.process_time()
+    scores = [problem.evaluate(chunk) for chunk in candidates._chunks_of(X)]
+    score = time.process_time() - start
+    stdout = sys.stdout
+    with open(os.devnull, "w") as sink:
+        sys.stdout = sink
+        try:
+            start = time.process_time()
+            writer = ScoresJsonWriter()
+            for batch in scores:
+                writer.write(batch.J, batch.stable)
+            writer.close()
+            write = time.process_time() - start
+        finally:
+            sys.stdout = stdout
+    return {"read": read, "score": score, "write": write}
 
 
 def main() -> int:
@@ -261,6 +503,9 @@ def main() -> int:
     parser.add_argument("--reference-evals", type=int, default=1)
     parser.add_argument("--quick", action="store_true", help="skip the 256-bit child and the CLI")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
+    parser.add_argument(
+        "--loops", action="store_true", help="print each vectorised loop's instruction counts"
+    )
     args = parser.parse_args()
     rng = np.random.default_rng(0)
     cores = available_cores()
@@ -268,32 +513,71 @@ def main() -> int:
     log = (lambda *a: None) if args.json else print
 
     # 1. the machine and the limit
-    flags = Path("/proc/cpuinfo").read_text()
-    width = 8 if "avx512f" in flags else 4
+    info, features = cpu_info(), host_features()
+    core = core_resources(info, features)
+    doubles = core.doubles
     clock = measured_clock_ghz()
-    ops = OPS_PER_LANE_SAMPLE * 2 * Problem(structure=1).scenario.steps
-    limit_512 = clock * 1e9 * FMA_PORTS_512 * width / ops
-    limit_256 = limit_512 / 2
+    costs = measured_vector_costs(clock, doubles)
+    steps = Problem(structure=1).scenario.steps
+    limit = kernel_limit(clock, core, steps)
     report["machine"] = {
-        "vector_doubles": width,
+        "core": core._asdict(),
+        "family_model": f"{info.get('cpu family')}/{info.get('model')}",
+        "vector_doubles": doubles,
+        "avx512": "avx512f" in features,
         "clock_ghz": clock,
-        "ops_per_eval": ops,
-        "limit_512": limit_512,
-        "limit_256": limit_256,
+        "measured_cycles_per_vector_op": costs,
+        "kernel": limit,
     }
+    isa = "AVX-512" if "avx512f" in features else "AVX2 + FMA, no AVX-512"
+    if "avx2" not in features:
+        isa = "no AVX2"
     log(
-        f"Machine: {cpu_name()}, {cores} cores, AVX-512: {width == 8}, "
-        f"load average {report['load_average_before']} (shared machine: other work running)"
+        f"Machine: {cpu_name()} (family {info.get('cpu family')} model {info.get('model')}: "
+        f"{core.name}), {cores} cores, {isa}; load average {report['load_average_before']} "
+        "(shared machine: other work running)"
     )
     log(f"  clock ≈ {clock:.2f} GHz (dependent FMA chain, 4-cycle latency)")
+    log(f"  per core (nominal, {core.name}): {core.describe()}")
     log(
-        f"  kernel work: {OPS_PER_LANE_SAMPLE} vector-ALU ops per lane-sample × 8,000 = "
-        f"{ops:,} per evaluation (Structure 1)"
+        f"  measured during this run, cycles per {64 * doubles}-bit instruction in L1-resident "
+        f"loops (nominal {1 / core.fma_pipes:.2f}, {1 / core.loads:.2f}, {1 / core.stores:.2f}): "
+        f"FMA {costs['fma']:.2f}, load {costs['load']:.2f}, store {costs['store']:.2f} "
+        f"({costs['store_split']:.2f} when it splits a cache line; the kernel's arrays are "
+        "aligned)"
+    )
+    totals = limit["totals"]
+    log(
+        f"  Structure 1 kernel per vector of {doubles} lane-samples (counted in its compiled "
+        f"loops, `--loops`): FMA/multiply {totals['fma']:.1f}, add/sub/min/max "
+        f"{totals['add']:.1f}, and/compare/blend {totals['logic']:.1f}, loads "
+        f"{totals['loads']:.1f}, stores {totals['stores']:.1f}"
+    )
+    for stage in STAGES:
+        log(
+            f"    {stage.name:<22} {stage.per:<19} FMA {stage.fma:>4g}  add {stage.add:>3g}"
+            f"  logic {stage.logic:>3g}  loads {stage.loads:>5g}  stores {stage.stores:>3g}"
+        )
+    log(
+        "  cycles per vector-sample: "
+        + ", ".join(f"{name} {value:.1f}" for name, value in limit["cycles"].items())
+        + f" -> the {limit['binding']} bind"
+        + (
+            " (the store port does not: the fissioned loops keep their states in L1)"
+            if limit["binding"] != "stores"
+            else " (the fissioned loops' states stay in L1, so the store port is the limit)"
+        )
     )
     log(
-        f"  limit, one core: {limit_512:,.0f} evaluations/s at 512 bits × {FMA_PORTS_512} ports"
-        f" ({limit_256:,.0f} at 256 bits × 2 ports): every op on an FP port every cycle"
+        f"  limit, one core: {limit['vector_samples']:,.0f} vector-samples × "
+        f"{limit['cycles'][limit['binding']]:.1f} cycles = {limit['cycles_per_eval']:,.0f} "
+        f"cycles per evaluation -> {limit['limit']:,.0f} evaluations/s "
+        f"(FMA pipes alone: {limit['fma_limit']:,.0f}/s)"
     )
+    if args.loops:
+        log("  vectorised loops of a fresh compile (per iteration; step = lanes advanced):")
+        for label, counts in vectorised_loops():
+            log(f"    {label:<11} {counts}")
 
     # 2. vector width
     registers = kernel_vector_registers()
@@ -305,7 +589,12 @@ def main() -> int:
         f"packed FMAs zmm {registers['zmm']}, ymm {registers['ymm']}, xmm {registers['xmm']}"
     )
     problem = Problem(structure=1)
-    if not args.quick:
+    if "avx512f" not in features:
+        log(
+            "  no AVX-512 on this CPU: 256-bit vectors are the widest, and "
+            "kernels.prefer_512_bit_vectors() leaves numba's target alone"
+        )
+    elif not args.quick:
         engine_width = rates(kernel_only(problem, 1), 256, args.repeats, rng, problem)["cpu"]
         llvm_default = llvm_default_width_rate(256)
         report["vector_width_experiment"] = {"engine": engine_width, "llvm_default": llvm_default}
@@ -354,8 +643,7 @@ def main() -> int:
     one_core = max(table_rate(b, 1, "with_growth_test", "cpu") for b in (256, 4096, 100_000))
     log(
         f"  best one-thread rate at batch >= 256 with the growth test: {one_core:,.0f}/CPU-s"
-        f" = {one_core / limit_512:.0%} of the 512-bit limit, {one_core / limit_256:.0%} of the"
-        " 256-bit one"
+        f" = {one_core / limit['limit']:.0%} of the kernel's limit above"
     )
     if cores > 1:
         for batch in (4096, 100_000):
@@ -411,25 +699,49 @@ def main() -> int:
 
     # 6. the CLI
     if not args.quick:
-        cli = cli_end_to_end(cores, rng, repeats=2)
+        cli = cli_end_to_end(cores, rng, repeats=3)
         report["cli"] = cli
+        parts = cli["parts_cpu"]
         log(
             "\n`drivetune objective --structure 1 --candidates FILE.csv --json` (100,000 rows,"
-            " wall clock, best of 2, output to a file):"
+            " output to a file; best wall time of 3 interleaved runs, with that run's CPU time):"
         )
-        log(f"  interpreter start-up and imports (one --gains call): {cli['start_up']:.2f} s")
         log(
-            f"  --threads 1: {cli['threads_1']:.2f} s = {cli['threads_1_evals_per_s']:,.0f}/s"
+            "  --threads 1 runs everything on one thread, in turn: read the file, score each "
+            "chunk, write the JSON."
+        )
+        log(
+            f"  --threads {cores} scores {CHUNK_ROWS:,}-row chunks on {cores} engine"
+            " threads while the main thread reads the next chunks and then writes the scores"
+            f" as they arrive: {cores} engine threads + 1 reader/writer thread."
+        )
+        log(
+            f"  start-up (interpreter, numpy, scipy.linalg, numba and its cached kernels; one"
+            f" --gains call): {cli['start_up']:.2f} s wall, {cli['start_up_cpu']:.2f} s CPU"
+        )
+        log(
+            f"  the rest, measured in-process (CPU): read {parts['read']:.2f} s, score on one"
+            f" thread {parts['score']:.2f} s, write {parts['write']:.2f} s"
+        )
+        log(
+            f"  --threads 1: {cli['threads_1']:.2f} s wall ({cli['threads_1_cpu']:.2f} s CPU) ="
+            f" {cli['threads_1_evals_per_s']:,.0f}/s"
             f" ({cli['threads_1_evals_per_s_after_start_up']:,.0f}/s after start-up)"
         )
         log(
-            f"  --threads {cores}: {cli['threads_all']:.2f} s = "
-            f"{cli['threads_all_evals_per_s']:,.0f}/s"
+            f"  --threads {cores}: {cli['threads_all']:.2f} s wall ({cli['threads_all_cpu']:.2f}"
+            f" s CPU) = {cli['threads_all_evals_per_s']:,.0f}/s"
             f" ({cli['threads_all_evals_per_s_after_start_up']:,.0f}/s after start-up)"
         )
         log(
             f"  speed-up: {cli['speedup']:.2f}x end to end, {cli['speedup_after_start_up']:.2f}x"
             f" after start-up; identical output: {cli['identical_output']}"
+        )
+        log(
+            f"  Amdahl, with the start-up serial and the rest spread perfectly over {cores}"
+            f" cores: at most {cli['amdahl_end_to_end']:.2f}x end to end ({cores:.2f}x after"
+            f" start-up); 1.8x end to end would need a start-up of at most"
+            f" {cli['start_up_for_1_8']:.2f} s"
         )
 
     report["load_average_after"] = load_average()

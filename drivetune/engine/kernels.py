@@ -19,9 +19,22 @@ LLVM vectorises it. Per sample ``k`` (``t_k = k·Ts``, MODEL.md section 4):
 4. record the samples and accumulate the six terms of eq. (23);
 5. step the observer (inputs ``me``, ``w1m``) and the plant (inputs ``me``, ``mL``) exactly over
    one sample with ``me`` held.
+
+Speed (``bench/engine.py`` counts each loop's instructions and sets them against the core's
+pipes and ports): the loops are split (fission) so each touches few arrays and keeps its states
+in L1; with 16 vector registers (AVX2) the observer's 24 coefficients do not all fit, and the
+spilled ones are loads, so on such a core the load ports bind before the FMA pipes. Hence: every
+view is made once, outside the sample loop (a view made inside it costs a reference-count call);
+the outputs accumulate in the kernel's own arrays (numba allocates on a 32-byte boundary, a
+caller's array may start 16 bytes off one, and then every vector access splits across two cache
+lines); the observer and plant rows are summed column by column (fewer sums live, fewer
+coefficients spilled). None of this changes an operation or its order: with FMA contraction on,
+each expression keeps its arithmetic, so results are bitwise those of the simpler loop.
 """
 
 from __future__ import annotations
+
+import math
 
 import llvmlite.binding as llvm
 import numpy as np
@@ -45,9 +58,10 @@ FLOAT_FLAGS = {"contract"}
 def prefer_512_bit_vectors() -> bool:
     """Let LLVM use 512-bit vectors on AVX-512 hosts (it prefers 256 bits by default).
 
-    Measured by ``bench/engine.py`` on this project's AVX-512 host: 1.13-1.19x in three runs on a
-    loaded machine, 0.96-0.97x in the last two (``bench/results/engine.txt``; in the quiet run
-    the compiled kernel held no zmm FMAs), so the gain is unconfirmed. A compile-time choice for
+    Measured by ``bench/engine.py`` on the project's former AVX-512 host (an Intel Xeon): 1.13-1.19x
+    in three runs on a loaded machine, 0.96-0.97x in the last two (``bench/results/engine.txt``;
+    in the quiet run the compiled kernel held no zmm FMAs), so the gain is unconfirmed. On a host
+    without AVX-512 (the current AMD EPYC, AVX2) it does nothing. A compile-time choice for
     this process's numba target, made before the first compile (numba keys its cache by the
     target features, so cached code always matches); an operator's own ``NUMBA_CPU_FEATURES`` is
     left alone. Returns whether the preference was set.
@@ -289,6 +303,28 @@ def _clamp(value, limit):
 def _larger(current, value):
     """``max(current, value)`` as Python has it: ``value`` only when it is greater."""
     return value if value > current else current
+
+
+@njit(cache=True, nogil=True, fastmath=False)  # no contraction: numpy's arithmetic, in its order
+def score_terms(sums, weights, steps, tail, watch, saturated, peak, divergence_limit, raw, ok):
+    """Eq. (23) from the accumulated terms, and which runs the simulation passed.
+
+    ``raw[i] = (Σ_c weights[c]·sums[c, i]) / steps``, term by term from 0.0 as numpy's
+    ``raw += w·column`` does; ``ok[i]``: ``raw`` finite, every ``peak ≤ divergence_limit`` (NaN
+    fails) and, when ``watch``-ing the tail, no ``tail ≥ saturated``.
+    """
+    M, n = peak.shape
+    for i in range(n):
+        value = 0.0
+        for c in range(sums.shape[0]):
+            value += weights[c] * sums[c, i]
+        value /= steps
+        raw[i] = value
+        good = math.isfinite(value)
+        for m in range(M):
+            if not (peak[m, i] <= divergence_limit) or (watch and tail[m, i] >= saturated):
+                good = False
+        ok[i] = good
 
 
 # Explicitly without fast-math flags: a callee left unset inherits its caller's FMA contraction,

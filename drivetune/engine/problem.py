@@ -15,6 +15,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from drivetune.engine import kernels
 from drivetune.engine.errors import EngineError
 from drivetune.engine.linear import MAX_LOOP_STATES
 from drivetune.engine.parameters import (
@@ -281,19 +282,23 @@ class Problem:
             block=block,
         )
         # term by term, elementwise: a BLAS product would sum in an order that depends on the
-        # batch size, and a candidate's score must not depend on its batch
-        raw = np.zeros(X.shape[0])
-        for column, weight in enumerate(self.weights.as_tuple()):
-            raw += weight * out.sums[:, column]
-        raw /= self.scenario.steps
-        saturated_tail = np.asarray(
-            (out.tail_torque >= self.plant.torque_limit * (1.0 - 1e-12)).any(axis=0)
+        # batch size, and a candidate's score must not depend on its batch (one compiled pass:
+        # a dozen numpy calls cost as much as the growth test at small batches)
+        raw = np.empty(X.shape[0])
+        simulated_ok = np.empty(X.shape[0], dtype=np.bool_)
+        kernels.score_terms(
+            out.sums.T,  # (6, n), C-contiguous
+            np.array(self.weights.as_tuple()),
+            self.scenario.steps,
+            out.tail_torque,
+            self.tail_fraction != 0.0,
+            self.plant.torque_limit * (1.0 - 1e-12),
+            out.peak_speed,
+            self.divergence_limit,
+            raw,
+            simulated_ok,
         )
-        if self.tail_fraction == 0.0:
-            saturated_tail[:] = False
-        diverged = ~(out.peak_speed <= self.divergence_limit).all(axis=0)
         finite = np.isfinite(raw)
-        simulated_ok = finite & ~diverged & ~saturated_tail
         tested = np.flatnonzero(simulated_ok)
         grows = np.zeros(X.shape[0], dtype=np.bool_)
         grows[tested] = ~linear_stability(
