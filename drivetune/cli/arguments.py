@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from collections.abc import Callable
 
 
@@ -20,3 +21,14 @@ def integer_in(minimum: int, maximum: int | None = None) -> Callable[[str], int]
         return value
 
     return parse
+
+
+def finite_number(text: str) -> float:
+    """An argparse type (and the CSV readers' cell parser): a finite number."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return value

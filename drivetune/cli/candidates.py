@@ -24,7 +24,6 @@ from __future__ import annotations
 import argparse
 import csv
 import itertools
-import math
 import sys
 import warnings
 from collections.abc import Iterator
@@ -34,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from drivetune.cli import CliError
+from drivetune.cli.arguments import finite_number
 from drivetune.engine import GAIN_NAMES, Problem, Scores
 from drivetune.engine.errors import EngineError
 from drivetune.engine.simulation import gain_matrix
@@ -65,16 +65,6 @@ def gain_columns(path: str, header: list[str], structure: int) -> list[int]:
     return [header.index(n) for n in names]
 
 
-def _number(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
-    return value
-
-
 def read_by_row(path: str, structure: int) -> np.ndarray:
     """The CSV's candidates read with the csv module; a bad value raises naming its line."""
     names = GAIN_NAMES[structure]
@@ -86,7 +76,7 @@ def read_by_row(path: str, structure: int) -> np.ndarray:
             for line, row in enumerate(reader, start=2):
                 clean = {k.strip(): v for k, v in row.items() if k is not None}
                 try:
-                    rows.append([_number((clean[n] or "").strip()) for n in names])
+                    rows.append([finite_number((clean[n] or "").strip()) for n in names])
                 except argparse.ArgumentTypeError as exc:
                     raise CliError(f"{path}: line {line}: {exc}") from None
     except OSError as exc:

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from drivetune.cli.arguments import integer_in
+from drivetune.cli.arguments import finite_number, integer_in
 from drivetune.cli.candidates import read_by_row, read_candidates, score_candidates
 from drivetune.cli.output import ScoresJsonWriter, emit_json, format_table
 from drivetune.cli.problem_file import add_problem_argument, structure_of
@@ -70,16 +70,6 @@ def _structure(text: str) -> int:
     return value
 
 
-def _number(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
-    return value
-
-
 def _loop_arguments(parser: argparse.ArgumentParser, *, with_problem: bool = False) -> None:
     """Loop options; ``with_problem``: they default to None and override ``--problem``'s."""
     overrides = " (overrides --problem)" if with_problem else ""
@@ -96,7 +86,7 @@ def _loop_arguments(parser: argparse.ArgumentParser, *, with_problem: bool = Fal
     )
     parser.add_argument(
         "--observer-omega",
-        type=_number,
+        type=finite_number,
         default=None if with_problem else 90.0,
         help="observer bandwidth ωo (1/s, default 90)" + overrides,
     )
@@ -357,17 +347,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--structure", type=_structure, help=_STRUCTURE_HELP)
     p.add_argument("--gains", required=True, help="e.g. kp=30,ki=155.1082,k1=0.1748,k4=0.00057")
-    p.add_argument("--wref", type=_number, help="reference speed step (p.u., default 1)")
+    p.add_argument("--wref", type=finite_number, help="reference speed step (p.u., default 1)")
     p.add_argument(
-        "--t2-scale", type=_number, default=1.0, help="load inertia as a multiple of T2n"
+        "--t2-scale", type=finite_number, default=1.0, help="load inertia as a multiple of T2n"
     )
-    p.add_argument("--load", type=_number, help="load torque step (p.u., default 1)")
-    p.add_argument("--load-time", type=_number, help="time of the load step (s, default 1)")
+    p.add_argument("--load", type=finite_number, help="load torque step (p.u., default 1)")
+    p.add_argument("--load-time", type=finite_number, help="time of the load step (s, default 1)")
     p.add_argument(
-        "--noise", type=_number, help="σ of Gaussian noise on measured ω1 (p.u., default 0)"
+        "--noise", type=finite_number, help="σ of Gaussian noise on measured ω1 (p.u., default 0)"
     )
     p.add_argument("--seed", type=integer_in(0), help="noise seed (default 0)")
-    p.add_argument("--t-end", type=_number, help="horizon (s, default 2)")
+    p.add_argument("--t-end", type=finite_number, help="horizon (s, default 2)")
     _loop_arguments(p, with_problem=True)
     p.set_defaults(handler=_cmd_simulate, fast_exit=True)
 
@@ -392,9 +382,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     p = subparsers.add_parser("gains", help="pole-placement gains (eqs. 9-16)")
     p.add_argument("--structure", type=_structure, required=True)
-    p.add_argument("--omega", type=_number, default=30.0, help="ωrf (1/s)")
-    p.add_argument("--xi", type=_number, default=0.7, help="ξr")
-    p.add_argument("--t2-scale", type=_number, default=1.0)
+    p.add_argument("--omega", type=finite_number, default=30.0, help="ωrf (1/s)")
+    p.add_argument("--xi", type=finite_number, default=0.7, help="ξr")
+    p.add_argument("--t2-scale", type=finite_number, default=1.0)
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(handler=_cmd_gains, fast_exit=True)
 
@@ -403,18 +393,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--structure", type=_structure, required=True)
     p.add_argument("--gains", required=True)
-    p.add_argument("--t2-from", type=_number, default=1.0)
-    p.add_argument("--t2-to", type=_number, default=5.0)
+    p.add_argument("--t2-from", type=finite_number, default=1.0)
+    p.add_argument("--t2-to", type=finite_number, default=5.0)
     p.add_argument("--steps", type=int, default=9)
     _loop_arguments(p)
     p.set_defaults(handler=_cmd_poles, fast_exit=True)
 
     p = subparsers.add_parser("observer", help="observer settling time vs noise over ωo (Fig. 6d)")
-    p.add_argument("--omega-from", type=_number, default=30.0)
-    p.add_argument("--omega-to", type=_number, default=300.0)
+    p.add_argument("--omega-from", type=finite_number, default=30.0)
+    p.add_argument("--omega-to", type=finite_number, default=300.0)
     p.add_argument("--steps", type=int, default=10)
     p.add_argument(
-        "--noise", type=_number, default=0.02, help="σ of the speed-measurement noise (p.u.)"
+        "--noise", type=finite_number, default=0.02, help="σ of the speed-measurement noise (p.u.)"
     )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true", help="print JSON")
