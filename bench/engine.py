@@ -716,7 +716,7 @@ def main() -> int:
             f" as they arrive: {cores} engine threads + 1 reader/writer thread."
         )
         log(
-            f"  start-up (interpreter, numpy, scipy.linalg, numba and its cached kernels; one"
+            f"  start-up (interpreter, numpy, numba and its cached kernels; one"
             f" --gains call): {cli['start_up']:.2f} s wall, {cli['start_up_cpu']:.2f} s CPU"
         )
         log(
