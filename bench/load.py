@@ -21,6 +21,7 @@ shared).
     .venv/bin/python bench/load.py --mode open --rate 200 --seconds 20
     .venv/bin/python bench/load.py --mode closed --clients 50 --idle-workers
     .venv/bin/python bench/load.py --clients 10 --seconds 5 --json
+    .venv/bin/python bench/load.py --mode closed --idle-workers --py-spy /tmp/serve.txt
 """
 
 from __future__ import annotations
@@ -39,6 +40,8 @@ import json  # noqa: E402
 import logging  # noqa: E402
 import os  # noqa: E402
 import random  # noqa: E402
+import signal  # noqa: E402
+import subprocess  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 from collections import defaultdict  # noqa: E402
@@ -344,6 +347,24 @@ def _cpu_seconds(processes: list[psutil.Process]) -> float:
     return sum(p.cpu_times().user + p.cpu_times().system for p in processes)
 
 
+def _start_py_spy(output: Path, api: list[psutil.Process]) -> subprocess.Popen[bytes]:
+    """Sample the API process (200 Hz, collapsed stacks) until :func:`_stop_py_spy`."""
+    if len(api) != 1:
+        raise SystemExit("--py-spy profiles one API process: use --api-processes 1")
+    py_spy = Path(sys.executable).with_name("py-spy")
+    command = [str(py_spy if py_spy.exists() else "py-spy"), "record", "--format", "raw"]
+    command += ["--rate", "200", "--pid", str(api[0].pid), "--output", str(output)]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    time.sleep(1.0)  # attached before the load starts
+    return process
+
+
+def _stop_py_spy(process: subprocess.Popen[bytes]) -> None:
+    process.send_signal(signal.SIGINT)  # py-spy writes its output on SIGINT
+    _, err = process.communicate(timeout=60)
+    log.info("py-spy: %s", err.decode(errors="replace").strip().splitlines()[-1:])
+
+
 def _load_average() -> str:
     return " ".join(f"{value:.1f}" for value in os.getloadavg())
 
@@ -362,6 +383,13 @@ def main(argv: list[str] | None = None) -> int:
         "--api-processes", type=int, default=1, help="serve --api-processes (default 1)"
     )
     parser.add_argument("--json", action="store_true", help="print the figures as JSON")
+    parser.add_argument(
+        "--py-spy",
+        type=Path,
+        metavar="FILE",
+        help="profile the API process during the load with py-spy (collapsed stacks to FILE; "
+        "summarise with bench/profile_summary.py); one API process only",
+    )
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
     logging.getLogger("httpx").setLevel(logging.WARNING)
@@ -379,12 +407,15 @@ def main(argv: list[str] | None = None) -> int:
             log.info("workers prepared (study %d); the load starts", ids["busy"])
             api = api_processes(server.pid, args.api_processes)
             load_before = _load_average()
+            profiler = _start_py_spy(args.py_spy, api) if args.py_spy else None
             cpu_before = _cpu_seconds(api)
             if args.mode == "open":
                 report = asyncio.run(run_open_loop(url, ids, args.rate, args.seconds))
             else:
                 report = asyncio.run(run_load(url, ids, args.clients, args.seconds))
             cpu = _cpu_seconds(api) - cpu_before
+            if profiler is not None:
+                _stop_py_spy(profiler)
             report.update(
                 mode=args.mode,
                 idle_workers=args.idle_workers,

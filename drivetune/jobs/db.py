@@ -8,6 +8,7 @@ PostgreSQL needs nothing special; claims use ``FOR UPDATE SKIP LOCKED``.
 
 from __future__ import annotations
 
+import json
 import logging
 import random
 import time
@@ -17,6 +18,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, TypeVar
 
+import orjson
 from sqlalchemy import JSON, DateTime, Engine, create_engine, event
 from sqlalchemy.dialects.postgresql import JSONB
 from sqlalchemy.engine import Dialect, make_url
@@ -108,6 +110,44 @@ POSTGRES_CONNECT_DEFAULTS: dict[str, str] = {
 }
 
 
+_DIGITS_AS_ZERO = bytes.maketrans(b"123456789", b"000000000")
+_LONG_DIGIT_RUN = b"0" * 19
+
+
+def _may_hold_a_wide_integer(data: bytes) -> bool:
+    """True when ``data`` has a run of 19 or more digits not right after a decimal point: an
+    integer literal that may not fit in 64 bits (or digits inside a string: a harmless false
+    alarm). Fractional digits of a float follow its ``.``; its integer part is short."""
+    flat = data.translate(_DIGITS_AS_ZERO)
+    start = flat.find(_LONG_DIGIT_RUN)
+    while start != -1:
+        if start == 0 or flat[start - 1] != ord("."):
+            return True
+        end = start + len(_LONG_DIGIT_RUN)
+        while end < len(flat) and flat[end] == ord("0"):
+            end += 1
+        start = flat.find(_LONG_DIGIT_RUN, end)
+    return False
+
+
+def load_json(text: str | bytes) -> Any:
+    """Decode a stored JSON column to what :func:`json.loads` returns, fast.
+
+    :func:`orjson.loads` parses a run's stability sweep (5 kB of floats) several times faster
+    than the standard library; decoding JSON columns was the largest single cost of the API's
+    reads (``bench/results/api_profile.txt``). Where the two would differ the standard library
+    decodes: literals orjson refuses (``NaN``, ``Infinity``) and integers beyond 64 bits,
+    which orjson would silently turn into floats.
+    """
+    data = text.encode() if isinstance(text, str) else text
+    if not _may_hold_a_wide_integer(data):
+        try:
+            return orjson.loads(data)
+        except orjson.JSONDecodeError:
+            pass
+    return json.loads(text)
+
+
 def _pool(pool_size: int | None) -> dict[str, int]:
     return {} if pool_size is None else {"pool_size": pool_size}
 
@@ -148,7 +188,12 @@ def make_engine(
         if database and database != ":memory:" and not database.startswith("file:"):
             Path(database).parent.mkdir(parents=True, exist_ok=True)
         timeout = busy_timeout_seconds or settings.sqlite_busy_timeout_seconds
-        engine = create_engine(parsed, connect_args={"timeout": timeout}, **_pool(pool_size))
+        engine = create_engine(
+            parsed,
+            connect_args={"timeout": timeout},
+            json_deserializer=load_json,
+            **_pool(pool_size),
+        )
         _configure_sqlite(engine, timeout)
         return engine
     if parsed.get_backend_name() == "postgresql":
@@ -158,7 +203,10 @@ def make_engine(
         query = {key: value for key, value in defaults.items() if key not in parsed.query}
         # pre-ping: a pooled connection the server closed is replaced, not handed out
         return create_engine(
-            parsed.update_query_dict(query), pool_pre_ping=True, **_pool(pool_size)
+            parsed.update_query_dict(query),
+            pool_pre_ping=True,
+            json_deserializer=load_json,
+            **_pool(pool_size),
         )
     raise InvalidJobArgument(f"database_url: unsupported database {parsed.get_backend_name()!r}")
 

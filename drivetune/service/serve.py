@@ -212,7 +212,7 @@ def serve(
         "http": head_timeout_protocol(service.header_timeout_seconds),
     }
     if options.api_processes == 1:
-        app = create_app(url, job_settings=jobs, service_settings=service)
+        app = create_app(url, job_settings=jobs, service_settings=service, tune_gc=True)
         config = uvicorn.Config(app, **common)
     else:
         os.environ["DRIVETUNE_DATABASE_URL"] = url  # the children build their app from it

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import math
 from datetime import UTC, datetime, timedelta, timezone
 from pathlib import Path
 
@@ -12,10 +14,12 @@ from sqlalchemy.exc import OperationalError
 from drivetune.jobs.db import (
     UTCDateTime,
     is_transient,
+    load_json,
     make_engine,
     session_factory,
     write_engine,
 )
+from drivetune.jobs.models import Study
 
 
 def test_sqlite_connections_use_wal_busy_timeout_and_foreign_keys(tmp_path: Path) -> None:
@@ -43,6 +47,51 @@ def test_write_sessions_take_the_sqlite_write_lock_at_begin(tmp_path: Path) -> N
             assert reader.execute(text("SELECT count(*) FROM t")).scalar() == 0
     engine.dispose()
     other.dispose()
+
+
+STORED = [
+    '{"a": [1.0, -0.0, 5e-324, 1.7976931348623157e+308, 0.1, 123456789012345678], "b": null}',
+    '{"t2_scales": [1.0, 1.5], "poles": [[[-147.75651816970853, 0.0]]], "stable": true}',
+    '{"nested": {"k": "\\u00e9t\\u00e9", "e": "\u00e9", "x": 1e-05, "y": 1E+20}}',
+    "[NaN, Infinity, -Infinity]",  # orjson refuses these literals: the fallback decodes them
+    '{"big": 123456789012345678901234567890}',  # beyond 64 bits: the fallback again
+    "[18446744073709551616, -9223372036854775809, 9223372036854775807, 1.0000000000000000000001]",
+    '{"f": 0.00012345678901234567, "g": 0.000000000000000000001234, "s": "12345678901234567890"}',
+    '{"dup": 1, "dup": 2}',
+]
+
+
+@pytest.mark.parametrize("stored", STORED)
+def test_json_columns_decode_as_the_standard_library_does(stored: str) -> None:
+    expected, got = json.loads(stored), load_json(stored)
+    assert repr(got) == repr(expected)  # repr: NaN != NaN, and -0.0 == 0.0
+    assert load_json(stored.encode()) == got or any(
+        isinstance(v, float) and math.isnan(v) for v in got
+    )
+
+
+def test_invalid_json_still_raises_a_value_error() -> None:
+    with pytest.raises(ValueError):
+        load_json('{"a": ')
+
+
+def test_engines_decode_json_columns_with_load_json(db_url: str) -> None:
+    engine = make_engine(db_url)
+    postgres = engine.dialect.name == "postgresql"
+    query = (
+        "SELECT CAST(:v AS JSONB), CAST(CAST(:v AS JSONB) AS TEXT)" if postgres else "SELECT :v, :v"
+    )
+    try:
+        assert engine.dialect._json_deserializer is load_json  # type: ignore[attr-defined]
+        with engine.connect() as connection:
+            for stored in STORED[:3]:
+                statement = text(query).bindparams(v=stored)
+                statement = statement.columns(Study.__table__.c.spec, Study.__table__.c.name)
+                value, as_stored = connection.execute(statement).one()
+                # what the database holds (JSONB rewrites numbers) decoded by the standard library
+                assert repr(value) == repr(json.loads(as_stored))
+    finally:
+        engine.dispose()
 
 
 def test_utc_datetime_stores_aware_utc_and_refuses_naive() -> None:

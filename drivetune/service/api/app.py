@@ -8,6 +8,7 @@ a bounded pool of processes (:mod:`.compute`).
 
 from __future__ import annotations
 
+import gc
 import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
@@ -87,6 +88,7 @@ def create_app(
     engine: Engine | None = None,
     job_settings: JobSettings | None = None,
     service_settings: ServiceSettings | None = None,
+    tune_gc: bool = False,
 ) -> FastAPI:
     """Build the API on one database.
 
@@ -99,6 +101,10 @@ def create_app(
         An existing engine to use instead (the caller disposes of it).
     job_settings, service_settings
         Study limits and service settings; the environment's when omitted.
+    tune_gc
+        At start-up, tune this process's garbage collector for serving, as ``drivetune serve``
+        does (:func:`tune_garbage_collector`). Off by default: it changes the whole process,
+        which a test process building apps by the dozen should not have done to it.
 
     Returns
     -------
@@ -118,6 +124,8 @@ def create_app(
     @asynccontextmanager
     async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
         anyio.to_thread.current_default_thread_limiter().total_tokens = service.api_threads
+        if tune_gc:
+            tune_garbage_collector()
         log.info(
             "API on %s database %s; writes %s",
             engine.dialect.name,
@@ -160,6 +168,32 @@ def create_app(
     return app
 
 
+GC_YOUNG_THRESHOLD = 10_000
+"""Allocations (net of deallocations) of container objects between two collections of the
+youngest generation; Python's default is 700."""
+
+
+def tune_garbage_collector() -> None:
+    """Make the cyclic garbage collector cheap for a server: freeze what start-up built and
+    collect the young generation less often.
+
+    A request allocates a few thousand containers (decoded JSON columns, rows, models) that
+    reference counting frees when the response is sent. With the default threshold of 700 the
+    collector ran several times inside each request, promoting the request's live objects, so
+    full collections — each traversing every object of the process — came every few hundred
+    requests: about a sixth of the API's CPU (``bench/results/api_profile.txt``). With
+    :data:`GC_YOUNG_THRESHOLD` a request rarely triggers a collection at all, and the
+    start-up objects (modules, classes, schemas, routes: about 10⁵), moved into the permanent
+    generation by :func:`gc.freeze`, are never traversed again. Objects allocated later are
+    collected as usual; what is frozen here lives as long as the process anyway.
+    """
+    gc.collect()
+    gc.freeze()
+    _, middle, old = gc.get_threshold()
+    gc.set_threshold(GC_YOUNG_THRESHOLD, middle, old)
+    log.debug("froze %d start-up objects out of the garbage collector", gc.get_freeze_count())
+
+
 def create_app_from_environment() -> FastAPI:
     """App factory for extra API processes (``uvicorn`` imports it by name in each child).
 
@@ -170,4 +204,4 @@ def create_app_from_environment() -> FastAPI:
 
     if not logging.getLogger().handlers:
         configure_process_logging()
-    return create_app()
+    return create_app(tune_gc=True)
