@@ -1,18 +1,29 @@
 """Typed dependencies of the routes: the database, sessions per request, settings, auth.
 
-A request gets one session; it commits when the route function returns and rolls back when it
-raises, *before* the response is sent (``scope="function"``), so a client never sees a success
-that was not committed. Routes and queries never commit. Writes use a session whose SQLite
+A request's database work runs in one session that commits when the work returns and rolls
+back when it raises, *before* the response is sent, so a client never sees a success that was
+not committed. Routes and queries never commit. Writes use a session whose SQLite
 transactions begin ``IMMEDIATE``.
+
+Two ways to get a session, with the same guarantees:
+
+* :func:`in_read_session` / :func:`in_write_session` (the common routes): the route is
+  ``async`` and hands one function to one pool thread, which opens the session, queries,
+  serialises the response, commits and closes — one thread hop per request, and a pooled
+  connection that is checked out and returned inside that one call, so it never waits for
+  another thread (no deadlock between route threads and session ends is possible).
+* :data:`SessionDep` / :data:`WriteSessionDep` (the rest): a dependency whose session the
+  route function (in a pool thread) uses and that ends in a second hop, on its own threads
+  (``scope="function"``).
 """
 
 from __future__ import annotations
 
 import hmac
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Callable
 from contextlib import asynccontextmanager
 from dataclasses import dataclass
-from typing import Annotated
+from typing import Annotated, Any, TypeVar
 
 import anyio
 from fastapi import Depends, Request
@@ -63,6 +74,38 @@ async def get_service_settings(request: Request) -> ServiceSettings:
 async def get_compute_pool(request: Request) -> ComputePool:
     """The app's analysis processes."""
     return request.app.state.compute
+
+
+T = TypeVar("T")
+
+
+def _in_session(factory: sessionmaker[Session], work: Callable[..., T], args: tuple[Any, ...]) -> T:
+    with factory() as session:  # closed (its connection returned) however this ends
+        try:
+            result = work(session, *args)
+            session.commit()
+        except BaseException:
+            session.rollback()
+            raise
+    return result
+
+
+async def in_read_session(request: Request, work: Callable[..., T], *args: Any) -> T:
+    """Run ``work(session, *args)`` in one pool thread, in a read session that is committed
+    before this returns (rolled back if ``work`` raises, and the exception re-raised).
+
+    ``work`` should do everything that needs the session, serialising the response included
+    (:func:`drivetune.service.api.views.json_response`): the session is closed when it returns.
+    A client that disconnects does not interrupt it (the session always ends in its thread).
+    """
+    database: Database = request.app.state.database
+    return await anyio.to_thread.run_sync(_in_session, database.read, work, args)
+
+
+async def in_write_session(request: Request, work: Callable[..., T], *args: Any) -> T:
+    """:func:`in_read_session` with a write session (SQLite: ``BEGIN IMMEDIATE``)."""
+    database: Database = request.app.state.database
+    return await anyio.to_thread.run_sync(_in_session, database.write, work, args)
 
 
 DatabaseDep = Annotated[Database, Depends(get_database)]

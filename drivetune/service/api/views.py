@@ -1,14 +1,19 @@
-"""Stored rows as API resources: studies, runs, links (no queries beyond what a view needs)."""
+"""Stored rows as API resources: studies, runs, links (no queries beyond what a view needs).
+
+The views take the rows of :mod:`drivetune.service.queries` (columns by name, the run index
+as ``run_index``), not ORM entities.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 from fastapi.responses import Response
 from pydantic import BaseModel
+from sqlalchemy import Row
 from sqlalchemy.orm import Session
 
-from drivetune.jobs.models import Run, RunHistory, Study
 from drivetune.service.api.schemas.runs import (
     HistoryPoint,
     RunDetail,
@@ -35,7 +40,8 @@ def json_response(
 ) -> Response:
     """Serialise ``model`` here, in the route's thread, and return the response.
 
-    Routes that hold a request session return this instead of the model: FastAPI would
+    Routes that hold a request session return this instead of the model, built inside the
+    session's work (:func:`drivetune.service.api.deps.in_read_session`): FastAPI would
     otherwise validate and serialise the model in another pool thread while the session still
     holds its pooled connection, and under load every pool thread can end up waiting for a
     connection that such a session holds.
@@ -69,7 +75,7 @@ def _progress(progress: StudyProgress) -> StudyProgressOut:
     )
 
 
-def _study_fields(study: Study, progress: StudyProgress) -> dict:
+def _study_fields(study: Row[Any], progress: StudyProgress) -> dict:
     base = study_path(study.id)
     return {
         "id": study.id,
@@ -101,18 +107,18 @@ def _study_fields(study: Study, progress: StudyProgress) -> dict:
     }
 
 
-def study_list(session: Session, studies: Sequence[Study]) -> list[StudyOut]:
+def study_list(session: Session, studies: Sequence[Row[Any]]) -> list[StudyOut]:
     """The studies of a page, with their progress (one grouped query for all)."""
     progress = study_queries.study_progress(session, studies)
     return [StudyOut(**_study_fields(s, progress[s.id])) for s in studies]
 
 
-def _ref(run: Run | None) -> RunRef | None:
+def _ref(run: Row[Any] | None) -> RunRef | None:
     if run is None:
         return None
     return RunRef(
         id=run.id,
-        index=run.index,
+        index=run.run_index,
         status=run.status,
         J=run.J,
         gains=run.gains,
@@ -120,11 +126,12 @@ def _ref(run: Run | None) -> RunRef | None:
     )
 
 
-def study_detail(session: Session, study: Study) -> StudyDetail:
-    """One study in full, with references to its best and preferred runs."""
+def study_detail(session: Session, study: Row[Any]) -> StudyDetail:
+    """One study in full (a row of :func:`~drivetune.service.queries.studies.read_study`),
+    with references to its best and preferred runs."""
     progress = study_queries.study_progress(session, [study])[study.id]
     best_index = (study.summary or {}).get("best_run_index")
-    runs = study_queries.runs_by_index(session, study.id, [best_index, study.preferred_run_index])
+    runs = study_queries.run_refs(session, study.id, [best_index, study.preferred_run_index])
     return StudyDetail(
         **_study_fields(study, progress),
         problem=study.problem,
@@ -136,11 +143,11 @@ def study_detail(session: Session, study: Study) -> StudyDetail:
     )
 
 
-def _run_fields(run: Run) -> dict:
+def _run_fields(run: Row[Any]) -> dict:
     return {
         "id": run.id,
         "study_id": run.study_id,
-        "index": run.index,
+        "index": run.run_index,
         "seed": run.seed,
         "status": run.status,
         "attempts": run.attempts,
@@ -163,13 +170,14 @@ def _run_fields(run: Run) -> dict:
     }
 
 
-def run_out(run: Run) -> RunOut:
+def run_out(run: Row[Any]) -> RunOut:
     """A run as listed."""
     return RunOut(**_run_fields(run))
 
 
-def run_detail(run: Run, history: Sequence[RunHistory]) -> RunDetail:
-    """One run with its configuration and history."""
+def run_detail(run: Row[Any], history: Sequence[Row[Any]]) -> RunDetail:
+    """One run with its configuration and history (rows of ``iteration``, ``nfev``,
+    ``best_f``)."""
     return RunDetail(
         **_run_fields(run),
         optimizer_config=run.optimizer_config,

@@ -5,8 +5,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
-from sqlalchemy import select
+from sqlalchemy import Row, select
 from sqlalchemy.orm import Session
 
 from drivetune.jobs.models import TERMINAL_RUN_STATUSES, Run, RunStatus, Study
@@ -22,15 +23,6 @@ def default_problem_hash(structure: int) -> str:
     return describe_problem({"structure": structure}).problem_hash
 
 
-@dataclass(frozen=True)
-class LeaderboardRow:
-    """A succeeded run and the study it belongs to."""
-
-    run: Run
-    study_name: str | None
-    optimizer: str
-
-
 def leaderboard(
     session: Session,
     *,
@@ -38,13 +30,26 @@ def leaderboard(
     problem_hash: str,
     optimizer: str | None = None,
     limit: int = 20,
-) -> list[LeaderboardRow]:
-    """Return the best succeeded runs of every study of one problem, lowest J first.
+) -> list[Row[Any]]:
+    """Return the best succeeded runs of every study of one problem, lowest J first: rows of
+    the run's ``id``, ``study_id``, ``run_index``, ``gains``, ``J``, ``nfev``, ``stable``,
+    ``metrics`` and its study's ``study_name`` and ``optimizer``.
 
     Ties are broken by run id (the earlier run ranks first), so the order is stable.
     """
     query = (
-        select(Run, Study.name, Study.optimizer)
+        select(
+            Run.id,
+            Run.study_id,
+            Run.index.label("run_index"),
+            Run.gains,
+            Run.J,
+            Run.nfev,
+            Run.stable,
+            Run.metrics,
+            Study.name.label("study_name"),
+            Study.optimizer,
+        )
         .join(Study, Run.study_id == Study.id)
         .where(
             Study.structure == structure,
@@ -57,17 +62,15 @@ def leaderboard(
     )
     if optimizer is not None:
         query = query.where(Study.optimizer == optimizer)
-    return [
-        LeaderboardRow(run=run, study_name=name, optimizer=opt)
-        for run, name, opt in session.execute(query).all()
-    ]
+    return list(session.execute(query))
 
 
 @dataclass(frozen=True)
 class StudySample:
-    """A study with the J of its succeeded runs and how many of its runs have finished."""
+    """A study (a row of :func:`~drivetune.service.queries.studies.get_studies`) with the J of
+    its succeeded runs and how many of its runs have finished."""
 
-    study: Study
+    study: Row[Any]
     sample: Sample
 
 

@@ -1,62 +1,104 @@
 """Runs as the API sees them: a study's runs page by page, one run with its history, and the
-compact progress snapshot the event stream sends."""
+compact progress snapshot the event stream sends.
+
+Resource reads return rows of the columns a run resource shows (:data:`RUN_COLUMNS`; the run
+index as ``run_index``, since a row's ``index`` is the tuple method), not ORM entities.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Any
 
-from sqlalchemy import select
+from sqlalchemy import Row, bindparam, select
 from sqlalchemy.orm import Session
 
 from drivetune.jobs.errors import RunNotFound, StudyNotFound
 from drivetune.jobs.models import TERMINAL_RUN_STATUSES, Run, RunHistory, Study
-from drivetune.service.queries.pagination import Page, decode_cursor, page_of
+from drivetune.service.queries.pagination import InvalidCursor, Page, decode_cursor, page_of
+
+#: A run as listed (``RunOut``): everything a client sees but the optimiser configuration.
+RUN_COLUMNS = (
+    Run.id,
+    Run.study_id,
+    Run.index.label("run_index"),
+    Run.seed,
+    Run.status,
+    Run.attempts,
+    Run.gains,
+    Run.J,
+    Run.nfev,
+    Run.nit,
+    Run.stable,
+    Run.metrics,
+    Run.stability,
+    Run.message,
+    Run.error,
+    Run.progress_iteration,
+    Run.progress_nfev,
+    Run.progress_best_f,
+    Run.created_at,
+    Run.started_at,
+    Run.finished_at,
+)
+
+_STUDY_EXISTS = select(Study.id).where(Study.id == bindparam("study_id"))
+_RUN_IN_FULL = select(*RUN_COLUMNS, Run.optimizer_config).where(Run.id == bindparam("run_id"))
 
 
 def list_runs(
     session: Session, study_id: int, *, limit: int, cursor: str | None = None
-) -> Page[Run]:
-    """Return a page of a study's runs in index order (StudyNotFound if the study is missing)."""
-    if session.get(Study, study_id) is None:
-        raise StudyNotFound(f"study {study_id} does not exist")
-    query = select(Run).where(Run.study_id == study_id).order_by(Run.index).limit(limit + 1)
+) -> Page[Row[Any]]:
+    """Return a page of a study's runs (rows of :data:`RUN_COLUMNS`) in index order
+    (StudyNotFound if the study is missing)."""
+    query = select(*RUN_COLUMNS).where(Run.study_id == study_id).order_by(Run.index)
+    query = query.limit(limit + 1)
     if cursor is not None:
-        query = query.where(Run.index > decode_cursor(cursor))
-    rows = list(session.execute(query).scalars())
-    return page_of(rows, limit, lambda run: run.index)
+        try:
+            query = query.where(Run.index > decode_cursor(cursor))
+        except InvalidCursor:
+            _require_study(session, study_id)  # a missing study is a 404 before a bad cursor
+            raise
+    rows = list(session.execute(query))
+    if not rows:  # rows imply that the study exists
+        _require_study(session, study_id)
+    return page_of(rows, limit, lambda run: run.run_index)
 
 
-def all_runs(session: Session, study_id: int) -> list[Run]:
-    """Return every run of a study in index order."""
-    return list(
-        session.execute(select(Run).where(Run.study_id == study_id).order_by(Run.index)).scalars()
-    )
+def _require_study(session: Session, study_id: int) -> None:
+    if session.execute(_STUDY_EXISTS, {"study_id": study_id}).first() is None:
+        raise StudyNotFound(f"study {study_id} does not exist")
 
 
-def get_run(session: Session, run_id: int) -> Run:
-    """Return run ``run_id`` (RunNotFound when missing)."""
-    run = session.get(Run, run_id)
-    if run is None:
+def all_runs(session: Session, study_id: int) -> list[Row[Any]]:
+    """Return every run of a study in index order, in full (with ``optimizer_config``)."""
+    query = select(*RUN_COLUMNS, Run.optimizer_config).where(Run.study_id == study_id)
+    return list(session.execute(query.order_by(Run.index)))
+
+
+def get_run(session: Session, run_id: int) -> Row[Any]:
+    """Return run ``run_id`` in full (with ``optimizer_config``; RunNotFound when missing)."""
+    row = session.execute(_RUN_IN_FULL, {"run_id": run_id}).one_or_none()
+    if row is None:
         raise RunNotFound(f"run {run_id} does not exist")
-    return run
+    return row
 
 
-def run_history(session: Session, run_id: int) -> list[RunHistory]:
-    """Return the best-so-far history of a run, by iteration."""
+def run_history(session: Session, run_id: int) -> list[Row[Any]]:
+    """Return the best-so-far history of a run (``iteration``, ``nfev``, ``best_f``)."""
     return histories(session, [run_id])[run_id]
 
 
-def histories(session: Session, run_ids: list[int]) -> dict[int, list[RunHistory]]:
+def histories(session: Session, run_ids: list[int]) -> dict[int, list[Row[Any]]]:
     """Return the histories of several runs in one query, by run id."""
-    found: dict[int, list[RunHistory]] = {run_id: [] for run_id in run_ids}
+    found: dict[int, list[Row[Any]]] = {run_id: [] for run_id in run_ids}
     if run_ids:
         query = (
-            select(RunHistory)
+            select(RunHistory.run_id, RunHistory.iteration, RunHistory.nfev, RunHistory.best_f)
             .where(RunHistory.run_id.in_(run_ids))
             .order_by(RunHistory.run_id, RunHistory.iteration)
         )
-        for row in session.execute(query).scalars():
+        for row in session.execute(query):
             found[row.run_id].append(row)
     return found
 

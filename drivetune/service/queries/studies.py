@@ -1,4 +1,9 @@
-"""Studies as the API sees them: submit, cancel, read one, list a page, count progress."""
+"""Studies as the API sees them: submit, cancel, read one, list a page, count progress.
+
+The reads behind the API's resources select the columns a resource shows and return rows
+(attribute access by column name), not ORM entities: no identity map, no JSON column decoded
+that the response does not carry (``bench/results/api_profile.txt``).
+"""
 
 from __future__ import annotations
 
@@ -7,7 +12,7 @@ from dataclasses import dataclass
 from datetime import datetime
 from typing import Any
 
-from sqlalchemy import func, select
+from sqlalchemy import Row, bindparam, func, select
 from sqlalchemy.orm import Session
 
 from drivetune.jobs.errors import StudyNotFound
@@ -40,6 +45,46 @@ class StudyProgress:
         return min(1.0, self.evaluations_done / self.evaluations_total)
 
 
+#: A study as listed (``StudyOut``): every column a client sees except the canonical problem.
+STUDY_COLUMNS = (
+    Study.id,
+    Study.name,
+    Study.status,
+    Study.structure,
+    Study.optimizer,
+    Study.spec,
+    Study.max_evals,
+    Study.n_runs,
+    Study.seed,
+    Study.problem_hash,
+    Study.gain_bounds,
+    Study.selection_tolerance,
+    Study.selection_rule,
+    Study.preferred_run_index,
+    Study.summary,
+    Study.created_at,
+    Study.updated_at,
+    Study.finished_at,
+    Study.cancel_requested_at,
+)
+
+_STUDY_IN_FULL = select(*STUDY_COLUMNS, Study.problem).where(Study.id == bindparam("study_id"))
+
+
+def read_study(session: Session, study_id: int) -> Row[Any]:
+    """Return study ``study_id`` in full (:data:`STUDY_COLUMNS` and ``problem``) as a row.
+
+    Raises
+    ------
+    StudyNotFound
+        When there is no such study.
+    """
+    row = session.execute(_STUDY_IN_FULL, {"study_id": study_id}).one_or_none()
+    if row is None:
+        raise StudyNotFound(f"study {study_id} does not exist")
+    return row
+
+
 def get_study(session: Session, study_id: int) -> Study:
     """Return study ``study_id``.
 
@@ -54,11 +99,13 @@ def get_study(session: Session, study_id: int) -> Study:
     return study
 
 
-def get_studies(session: Session, study_ids: Sequence[int]) -> list[Study]:
-    """Return the studies in the order of ``study_ids``; a missing one raises StudyNotFound."""
-    found = {
-        s.id: s for s in session.execute(select(Study).where(Study.id.in_(study_ids))).scalars()
-    }
+def get_studies(session: Session, study_ids: Sequence[int]) -> list[Row[Any]]:
+    """Return the studies in the order of ``study_ids`` (rows of ``id``, ``name``, ``status``,
+    ``structure``, ``optimizer``, ``problem_hash``); a missing one raises StudyNotFound."""
+    query = select(
+        Study.id, Study.name, Study.status, Study.structure, Study.optimizer, Study.problem_hash
+    ).where(Study.id.in_(study_ids))
+    found = {s.id: s for s in session.execute(query)}
     missing = [i for i in study_ids if i not in found]
     if missing:
         raise StudyNotFound(f"study {missing[0]} does not exist")
@@ -73,8 +120,9 @@ def list_studies(
     status: str | None = None,
     structure: int | None = None,
     optimizer: str | None = None,
-) -> Page[Study]:
-    """Return a page of studies, newest first, optionally filtered.
+) -> Page[Row[Any]]:
+    """Return a page of studies (rows of :data:`STUDY_COLUMNS`), newest first, optionally
+    filtered.
 
     Parameters
     ----------
@@ -92,7 +140,7 @@ def list_studies(
     Page
         The studies and the cursor of the next page.
     """
-    query = select(Study).order_by(Study.id.desc()).limit(limit + 1)
+    query = select(*STUDY_COLUMNS).order_by(Study.id.desc()).limit(limit + 1)
     if cursor is not None:
         query = query.where(Study.id < decode_cursor(cursor))
     if status is not None:
@@ -101,12 +149,13 @@ def list_studies(
         query = query.where(Study.structure == structure)
     if optimizer is not None:
         query = query.where(Study.optimizer == optimizer)
-    rows = list(session.execute(query).scalars())
+    rows = list(session.execute(query))
     return page_of(rows, limit, lambda study: study.id)
 
 
-def study_progress(session: Session, studies: Sequence[Study]) -> dict[int, StudyProgress]:
-    """Return the progress of each study, in one grouped query.
+def study_progress(session: Session, studies: Sequence[Any]) -> dict[int, StudyProgress]:
+    """Return the progress of each study (entities or rows with ``id``, ``n_runs`` and
+    ``max_evals``), in one grouped query.
 
     A run's evaluations are its final ``nfev`` when it finished, its latest heartbeat's
     ``progress_nfev`` while it runs, and 0 while queued.
@@ -144,6 +193,18 @@ def runs_by_index(session: Session, study_id: int, indices: Sequence[int | None]
     return {run.index: run for run in session.execute(query).scalars()}
 
 
+def run_refs(session: Session, study_id: int, indices: Sequence[int | None]) -> dict[int, Row[Any]]:
+    """Return short references (``id``, ``run_index``, ``status``, ``J``, ``gains``) to the
+    runs of a study with the given indices (None entries ignored), by index."""
+    wanted = sorted({i for i in indices if i is not None})
+    if not wanted:
+        return {}
+    query = select(Run.id, Run.index.label("run_index"), Run.status, Run.J, Run.gains).where(
+        Run.study_id == study_id, Run.index.in_(wanted)
+    )
+    return {row.run_index: row for row in session.execute(query)}
+
+
 def submit_study(
     session: Session,
     spec: StudySpec,
@@ -170,6 +231,6 @@ def cancel(session: Session, study_id: int, *, now: datetime) -> str:
     return cancel_study(session, study_id, now=now)
 
 
-def selection_of(study: Study) -> Mapping[str, Any]:
+def selection_of(study: Any) -> Mapping[str, Any]:
     """The preferred-run selection the study was submitted with."""
     return {"tolerance": study.selection_tolerance, "rule": study.selection_rule}

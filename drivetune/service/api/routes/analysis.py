@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Query
+from fastapi import APIRouter, Query, Request
 from fastapi.responses import Response
+from sqlalchemy.orm import Session
 
 from drivetune.reports.stats import compare_samples
-from drivetune.service.api.deps import SessionDep
+from drivetune.service.api.deps import in_read_session
 from drivetune.service.api.errors import ApiProblem
 from drivetune.service.api.routes.params import MAX_ID, OptimizerName
 from drivetune.service.api.schemas.analysis import (
@@ -34,8 +35,8 @@ MAX_COMPARED = 10
     summary="Best runs of a problem",
     responses=problem_responses(422),
 )
-def leaderboard(
-    session: SessionDep,
+async def leaderboard(
+    request: Request,
     structure: Annotated[int, Query(ge=1, le=3, description="Control structure.")],
     problem: Annotated[
         str | None,
@@ -50,6 +51,12 @@ def leaderboard(
     limit: Annotated[int, Query(ge=1, le=200)] = 20,
 ) -> Response:
     """The lowest-J succeeded runs across all studies of the same problem."""
+    return await in_read_session(request, _leaderboard, structure, problem, optimizer, limit)
+
+
+def _leaderboard(
+    session: Session, structure: int, problem: str | None, optimizer: str | None, limit: int
+) -> Response:
     problem_hash = problem or rankings.default_problem_hash(structure)
     rows = rankings.leaderboard(
         session, structure=structure, problem_hash=problem_hash, optimizer=optimizer, limit=limit
@@ -57,21 +64,21 @@ def leaderboard(
     entries = [
         LeaderboardEntry(
             rank=rank,
-            run_id=row.run.id,
-            study_id=row.run.study_id,
+            run_id=row.id,
+            study_id=row.study_id,
             study_name=row.study_name,
             optimizer=row.optimizer,
-            run_index=row.run.index,
-            gains=row.run.gains,
-            J=row.run.J,
-            nfev=row.run.nfev,
-            stable=row.run.stable,
+            run_index=row.run_index,
+            gains=row.gains,
+            J=row.J,
+            nfev=row.nfev,
+            stable=row.stable,
             metrics={
                 label: {key: values.get(key) for key in KEY_METRICS}
-                for label, values in (row.run.metrics or {}).items()
+                for label, values in (row.metrics or {}).items()
                 if isinstance(values, dict)
             },
-            href=run_path(row.run.id),
+            href=run_path(row.id),
         )
         for rank, row in enumerate(rows, start=1)
     ]
@@ -99,8 +106,8 @@ def parse_study_ids(text: str) -> list[int]:
     summary="Compare studies",
     responses=problem_responses(404, 422),
 )
-def compare(
-    session: SessionDep,
+async def compare(
+    request: Request,
     studies: Annotated[
         str,
         Query(
@@ -115,7 +122,11 @@ def compare(
 ) -> Response:
     """Per study best/median/mean/worst/std of J and success rate against the best J seen;
     pairwise two-sided Mann–Whitney U with Holm correction and Vargha–Delaney A12."""
-    samples = rankings.study_samples(session, parse_study_ids(studies))
+    return await in_read_session(request, _compare, parse_study_ids(studies), tolerance)
+
+
+def _compare(session: Session, study_ids: list[int], tolerance: float) -> Response:
+    samples = rankings.study_samples(session, study_ids)
     result = compare_samples([s.sample for s in samples], tolerance=tolerance)
     rows = []
     for item in samples:

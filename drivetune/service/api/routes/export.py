@@ -7,12 +7,13 @@ import io
 import json
 from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter, Query
+from fastapi import APIRouter, Query, Request
 from fastapi.responses import Response
+from sqlalchemy import Row
+from sqlalchemy.orm import Session
 
-from drivetune.jobs.models import Run
 from drivetune.service.api import views
-from drivetune.service.api.deps import SessionDep
+from drivetune.service.api.deps import in_read_session
 from drivetune.service.api.routes.params import StudyId
 from drivetune.service.api.schemas.common import problem_responses
 from drivetune.service.queries import runs, studies
@@ -22,7 +23,7 @@ router = APIRouter(tags=["studies"])
 METRIC_COLUMNS = ("rmse_track", "rmse_tors", "itae_track", "itae_tors")
 
 
-def _csv(gain_names: list[str], rows: list[Run]) -> str:
+def _csv(gain_names: list[str], rows: list[Row[Any]]) -> str:
     labels = sorted({label for run in rows for label in (run.metrics or {})})
     header = ["index", "seed", "status", "attempts", "J", "nfev", "nit", "stable", *gain_names]
     header += [f"{m}@{label}" for label in labels for m in METRIC_COLUMNS]
@@ -33,7 +34,16 @@ def _csv(gain_names: list[str], rows: list[Run]) -> str:
         gains = run.gains or {}
         metrics = run.metrics or {}
         writer.writerow(
-            [run.index, run.seed, run.status, run.attempts, run.J, run.nfev, run.nit, run.stable]
+            [
+                run.run_index,
+                run.seed,
+                run.status,
+                run.attempts,
+                run.J,
+                run.nfev,
+                run.nit,
+                run.stable,
+            ]
             + [gains.get(name) for name in gain_names]
             + [(metrics.get(label) or {}).get(m) for label in labels for m in METRIC_COLUMNS]
         )
@@ -52,13 +62,17 @@ def _csv(gain_names: list[str], rows: list[Run]) -> str:
         **problem_responses(404, 422),
     },
 )
-def export_study(
+async def export_study(
     study_id: StudyId,
-    session: SessionDep,
+    request: Request,
     format: Annotated[Literal["csv", "json"], Query(description="csv or json")] = "csv",
 ) -> Response:
     """Download a study's results: CSV of the runs, or JSON with the study, runs and histories."""
-    study = studies.get_study(session, study_id)
+    return await in_read_session(request, _export, study_id, format)
+
+
+def _export(session: Session, study_id: int, format: str) -> Response:
+    study = studies.read_study(session, study_id)
     rows = runs.all_runs(session, study_id)
     filename = f"drivetune-study-{study_id}.{format}"
     headers = {"Content-Disposition": f'attachment; filename="{filename}"'}

@@ -4,12 +4,19 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Header, Response
+from fastapi import APIRouter, Header, Request, Response
+from sqlalchemy.orm import Session
 
 from drivetune.jobs.db import utcnow
+from drivetune.jobs.settings import JobSettings
 from drivetune.jobs.spec import StudySpec
 from drivetune.service.api import views
-from drivetune.service.api.deps import JobSettingsDep, SessionDep, WriteAccess, WriteSessionDep
+from drivetune.service.api.deps import (
+    JobSettingsDep,
+    WriteAccess,
+    in_read_session,
+    in_write_session,
+)
 from drivetune.service.api.routes.params import (
     Cursor,
     Limit,
@@ -47,9 +54,9 @@ IdempotencyKey = Annotated[
         **problem_responses(400, 401, 409, 413, 422),
     },
 )
-def submit_study(
+async def submit_study(
     spec: StudySpec,
-    session: WriteSessionDep,
+    request: Request,
     settings: JobSettingsDep,
     _auth: WriteAccess,
     idempotency_key: IdempotencyKey = None,
@@ -59,9 +66,15 @@ def submit_study(
     Limits (``DRIVETUNE_MAX_RUNS``, ``DRIVETUNE_MAX_EVALS``, ``DRIVETUNE_MAX_TOTAL_EVALS``),
     the optimiser's configuration and the problem are checked before anything is written.
     """
+    return await in_write_session(request, _submit, spec, settings, idempotency_key)
+
+
+def _submit(
+    session: Session, spec: StudySpec, settings: JobSettings, idempotency_key: str | None
+) -> Response:
     checked = validate_submission(spec, settings)
     result = studies.submit_study(session, checked, now=utcnow(), idempotency_key=idempotency_key)
-    study = studies.get_study(session, result.study_id)
+    study = studies.read_study(session, result.study_id)
     headers = {"Location": views.study_path(study.id)}
     if not result.created:
         headers["Idempotent-Replayed"] = "true"
@@ -69,8 +82,8 @@ def submit_study(
 
 
 @router.get("", response_model=StudyPage, summary="List studies", responses=problem_responses(422))
-def list_studies(
-    session: SessionDep,
+async def list_studies(
+    request: Request,
     status: StatusFilter = None,
     structure: StructureFilter = None,
     optimizer: OptimizerName = None,
@@ -78,11 +91,23 @@ def list_studies(
     cursor: Cursor = None,
 ) -> Response:
     """Studies, newest first, filtered by status, structure and optimiser; cursor pagination."""
+    state = status.value if status is not None else None
+    return await in_read_session(request, _list, state, structure, optimizer, limit, cursor)
+
+
+def _list(
+    session: Session,
+    status: str | None,
+    structure: int | None,
+    optimizer: str | None,
+    limit: int,
+    cursor: str | None,
+) -> Response:
     page = studies.list_studies(
         session,
         limit=limit,
         cursor=cursor,
-        status=status.value if status is not None else None,
+        status=status,
         structure=structure,
         optimizer=optimizer,
     )
@@ -96,9 +121,13 @@ def list_studies(
     summary="Read a study",
     responses=problem_responses(404, 422),
 )
-def get_study(study_id: StudyId, session: SessionDep) -> Response:
+async def get_study(study_id: StudyId, request: Request) -> Response:
     """Status, progress, summary, best and preferred run, and links of one study."""
-    return views.json_response(views.study_detail(session, studies.get_study(session, study_id)))
+    return await in_read_session(request, _detail, study_id)
+
+
+def _detail(session: Session, study_id: int) -> Response:
+    return views.json_response(views.study_detail(session, studies.read_study(session, study_id)))
 
 
 @router.post(
@@ -107,8 +136,11 @@ def get_study(study_id: StudyId, session: SessionDep) -> Response:
     summary="Cancel a study",
     responses=problem_responses(401, 404, 422),
 )
-def cancel_study(study_id: StudyId, session: WriteSessionDep, _auth: WriteAccess) -> Response:
+async def cancel_study(study_id: StudyId, request: Request, _auth: WriteAccess) -> Response:
     """Cancel the queued and running runs of a study (a finished study stays as it is)."""
+    return await in_write_session(request, _cancel, study_id)
+
+
+def _cancel(session: Session, study_id: int) -> Response:
     studies.cancel(session, study_id, now=utcnow())
-    session.expire_all()
-    return views.json_response(views.study_detail(session, studies.get_study(session, study_id)))
+    return _detail(session, study_id)
