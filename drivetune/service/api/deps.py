@@ -5,13 +5,14 @@ back when it raises, *before* the response is sent, so a client never sees a suc
 not committed. Routes and queries never commit. Writes use a session whose SQLite
 transactions begin ``IMMEDIATE``.
 
-Two ways to get a session, with the same guarantees:
+Two ways to get a transaction, with the same guarantees:
 
-* :func:`in_read_session` / :func:`in_write_session` (the common routes): the route is
-  ``async`` and hands one function to one pool thread, which opens the session, queries,
-  serialises the response, commits and closes — one thread hop per request, and a pooled
-  connection that is checked out and returned inside that one call, so it never waits for
-  another thread (no deadlock between route threads and session ends is possible).
+* :func:`in_read_transaction` / :func:`in_write_session` (the common routes): the route is
+  ``async`` and hands one function to one pool thread, which begins the transaction (reads:
+  on a bare connection, no ORM session), queries, serialises the response, commits and
+  closes — one thread hop per request, and a pooled connection that is checked out and
+  returned inside that one call, so it never waits for another thread (no deadlock between
+  route threads and session ends is possible).
 * :data:`SessionDep` / :data:`WriteSessionDep` (the rest): a dependency whose session the
   route function (in a pool thread) uses and that ends in a second hop, on its own threads
   (``scope="function"``).
@@ -90,20 +91,34 @@ def _in_session(factory: sessionmaker[Session], work: Callable[..., T], args: tu
     return result
 
 
-async def in_read_session(request: Request, work: Callable[..., T], *args: Any) -> T:
-    """Run ``work(session, *args)`` in one pool thread, in a read session that is committed
-    before this returns (rolled back if ``work`` raises, and the exception re-raised).
+def _in_transaction(engine: Engine, work: Callable[..., T], args: tuple[Any, ...]) -> T:
+    with engine.connect() as connection:  # returned to the pool however this ends
+        try:
+            result = work(connection, *args)
+            connection.commit()
+        except BaseException:
+            connection.rollback()
+            raise
+    return result
 
-    ``work`` should do everything that needs the session, serialising the response included
-    (:func:`drivetune.service.api.views.json_response`): the session is closed when it returns.
-    A client that disconnects does not interrupt it (the session always ends in its thread).
+
+async def in_read_transaction(request: Request, work: Callable[..., T], *args: Any) -> T:
+    """Run ``work(connection, *args)`` in one pool thread, in a read transaction on a pooled
+    connection that is committed before this returns (rolled back if ``work`` raises, and the
+    exception re-raised).
+
+    ``work`` should do everything that needs the connection, serialising the response
+    included (:func:`drivetune.service.api.views.json_response`): the connection goes back to
+    the pool when it returns. A client that disconnects does not interrupt it (the
+    transaction always ends in its thread).
     """
     database: Database = request.app.state.database
-    return await anyio.to_thread.run_sync(_in_session, database.read, work, args)
+    return await anyio.to_thread.run_sync(_in_transaction, database.engine, work, args)
 
 
 async def in_write_session(request: Request, work: Callable[..., T], *args: Any) -> T:
-    """:func:`in_read_session` with a write session (SQLite: ``BEGIN IMMEDIATE``)."""
+    """Run ``work(session, *args)`` in one pool thread, in a write session (SQLite:
+    ``BEGIN IMMEDIATE``) committed before this returns, as :func:`in_read_transaction`."""
     database: Database = request.app.state.database
     return await anyio.to_thread.run_sync(_in_session, database.write, work, args)
 

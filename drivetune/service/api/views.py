@@ -7,12 +7,9 @@ as ``run_index``), not ORM entities.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
 
 from fastapi.responses import Response
 from pydantic import BaseModel
-from sqlalchemy import Row
-from sqlalchemy.orm import Session
 
 from drivetune.service.api.schemas.runs import (
     HistoryPoint,
@@ -29,6 +26,7 @@ from drivetune.service.api.schemas.studies import (
     StudyOut,
     StudyProgressOut,
 )
+from drivetune.service.queries import AnyRow, Reader
 from drivetune.service.queries import studies as study_queries
 from drivetune.service.queries.studies import StudyProgress
 
@@ -41,7 +39,7 @@ def json_response(
     """Serialise ``model`` here, in the route's thread, and return the response.
 
     Routes that hold a request session return this instead of the model, built inside the
-    session's work (:func:`drivetune.service.api.deps.in_read_session`): FastAPI would
+    transaction's work (:func:`drivetune.service.api.deps.in_read_transaction`): FastAPI would
     otherwise validate and serialise the model in another pool thread while the session still
     holds its pooled connection, and under load every pool thread can end up waiting for a
     connection that such a session holds.
@@ -75,7 +73,7 @@ def _progress(progress: StudyProgress) -> StudyProgressOut:
     )
 
 
-def _study_fields(study: Row[Any], progress: StudyProgress) -> dict:
+def _study_fields(study: AnyRow, progress: StudyProgress) -> dict:
     base = study_path(study.id)
     return {
         "id": study.id,
@@ -107,13 +105,13 @@ def _study_fields(study: Row[Any], progress: StudyProgress) -> dict:
     }
 
 
-def study_list(session: Session, studies: Sequence[Row[Any]]) -> list[StudyOut]:
+def study_list(session: Reader, studies: Sequence[AnyRow]) -> list[StudyOut]:
     """The studies of a page, with their progress (one grouped query for all)."""
     progress = study_queries.study_progress(session, studies)
     return [StudyOut(**_study_fields(s, progress[s.id])) for s in studies]
 
 
-def _ref(run: Row[Any] | None) -> RunRef | None:
+def _ref(run: AnyRow | None) -> RunRef | None:
     if run is None:
         return None
     return RunRef(
@@ -126,7 +124,7 @@ def _ref(run: Row[Any] | None) -> RunRef | None:
     )
 
 
-def study_detail(session: Session, study: Row[Any]) -> StudyDetail:
+def study_detail(session: Reader, study: AnyRow) -> StudyDetail:
     """One study in full (a row of :func:`~drivetune.service.queries.studies.read_study`),
     with references to its best and preferred runs."""
     progress = study_queries.study_progress(session, [study])[study.id]
@@ -143,7 +141,7 @@ def study_detail(session: Session, study: Row[Any]) -> StudyDetail:
     )
 
 
-def _run_fields(run: Row[Any]) -> dict:
+def _run_fields(run: AnyRow) -> dict:
     return {
         "id": run.id,
         "study_id": run.study_id,
@@ -170,12 +168,12 @@ def _run_fields(run: Row[Any]) -> dict:
     }
 
 
-def run_out(run: Row[Any]) -> RunOut:
+def run_out(run: AnyRow) -> RunOut:
     """A run as listed."""
     return RunOut(**_run_fields(run))
 
 
-def run_detail(run: Row[Any], history: Sequence[Row[Any]]) -> RunDetail:
+def run_detail(run: AnyRow, history: Sequence[AnyRow]) -> RunDetail:
     """One run with its configuration and history (rows of ``iteration``, ``nfev``,
     ``best_f``)."""
     return RunDetail(

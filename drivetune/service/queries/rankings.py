@@ -7,11 +7,11 @@ from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
-from sqlalchemy import Row, select
-from sqlalchemy.orm import Session
+from sqlalchemy import bindparam, select
 
 from drivetune.jobs.models import TERMINAL_RUN_STATUSES, Run, RunStatus, Study
 from drivetune.reports.stats import Sample
+from drivetune.service.queries import AnyRow, AnySelect, Reader
 from drivetune.service.queries.studies import get_studies
 
 
@@ -23,27 +23,15 @@ def default_problem_hash(structure: int) -> str:
     return describe_problem({"structure": structure}).problem_hash
 
 
-def leaderboard(
-    session: Session,
-    *,
-    structure: int,
-    problem_hash: str,
-    optimizer: str | None = None,
-    limit: int = 20,
-) -> list[Row[Any]]:
-    """Return the best succeeded runs of every study of one problem, lowest J first: rows of
-    the run's ``id``, ``study_id``, ``run_index``, ``gains``, ``J``, ``nfev``, ``stable``,
-    ``metrics`` and its study's ``study_name`` and ``optimizer``.
-
-    Ties are broken by run id (the earlier run ranks first), so the order is stable.
-    """
+@lru_cache(maxsize=2)
+def _leaderboard(by_optimizer: bool) -> AnySelect:
     query = (
         select(
             Run.id,
             Run.study_id,
             Run.index.label("run_index"),
             Run.gains,
-            Run.J,
+            Run.J.label("J"),
             Run.nfev,
             Run.stable,
             Run.metrics,
@@ -52,17 +40,41 @@ def leaderboard(
         )
         .join(Study, Run.study_id == Study.id)
         .where(
-            Study.structure == structure,
-            Study.problem_hash == problem_hash,
+            Study.structure == bindparam("structure"),
+            Study.problem_hash == bindparam("problem_hash"),
             Run.status == RunStatus.SUCCEEDED.value,
             Run.J.is_not(None),
         )
         .order_by(Run.J, Run.id)
-        .limit(limit)
+        .limit(bindparam("limit"))
     )
+    if by_optimizer:
+        query = query.where(Study.optimizer == bindparam("optimizer"))
+    return query
+
+
+def leaderboard(
+    session: Reader,
+    *,
+    structure: int,
+    problem_hash: str,
+    optimizer: str | None = None,
+    limit: int = 20,
+) -> list[AnyRow]:
+    """Return the best succeeded runs of every study of one problem, lowest J first: rows of
+    the run's ``id``, ``study_id``, ``run_index``, ``gains``, ``J``, ``nfev``, ``stable``,
+    ``metrics`` and its study's ``study_name`` and ``optimizer``.
+
+    Ties are broken by run id (the earlier run ranks first), so the order is stable.
+    """
+    parameters: dict[str, Any] = {
+        "structure": structure,
+        "problem_hash": problem_hash,
+        "limit": limit,
+    }
     if optimizer is not None:
-        query = query.where(Study.optimizer == optimizer)
-    return list(session.execute(query))
+        parameters["optimizer"] = optimizer
+    return list(session.execute(_leaderboard(optimizer is not None), parameters))
 
 
 @dataclass(frozen=True)
@@ -70,16 +82,19 @@ class StudySample:
     """A study (a row of :func:`~drivetune.service.queries.studies.get_studies`) with the J of
     its succeeded runs and how many of its runs have finished."""
 
-    study: Row[Any]
+    study: AnyRow
     sample: Sample
 
 
-def study_samples(session: Session, study_ids: Sequence[int]) -> list[StudySample]:
+_RUN_RESULTS = select(Run.study_id, Run.status, Run.J).where(
+    Run.study_id.in_(bindparam("ids", expanding=True))
+)
+
+
+def study_samples(session: Reader, study_ids: Sequence[int]) -> list[StudySample]:
     """Return the J sample of each study, in the order given (StudyNotFound for a missing one)."""
     studies = get_studies(session, study_ids)
-    rows = session.execute(
-        select(Run.study_id, Run.status, Run.J).where(Run.study_id.in_(study_ids))
-    ).all()
+    rows = session.execute(_RUN_RESULTS, {"ids": list(study_ids)}).all()
     values: dict[int, list[float]] = {i: [] for i in study_ids}
     finished: dict[int, int] = dict.fromkeys(study_ids, 0)
     for study_id, status, J in rows:

@@ -2,19 +2,22 @@
 compact progress snapshot the event stream sends.
 
 Resource reads return rows of the columns a run resource shows (:data:`RUN_COLUMNS`; the run
-index as ``run_index``, since a row's ``index`` is the tuple method), not ORM entities.
+index as ``run_index``, since a row's ``index`` is the tuple method; ``J`` labelled, since a
+connection names a column by its database name, ``j``), not ORM entities.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
-from sqlalchemy import Row, bindparam, select
+from sqlalchemy import bindparam, select
 from sqlalchemy.orm import Session
 
 from drivetune.jobs.errors import RunNotFound, StudyNotFound
 from drivetune.jobs.models import TERMINAL_RUN_STATUSES, Run, RunHistory, Study
+from drivetune.service.queries import AnyRow, AnySelect, Reader
 from drivetune.service.queries.pagination import InvalidCursor, Page, decode_cursor, page_of
 
 #: A run as listed (``RunOut``): everything a client sees but the optimiser configuration.
@@ -26,7 +29,7 @@ RUN_COLUMNS = (
     Run.status,
     Run.attempts,
     Run.gains,
-    Run.J,
+    Run.J.label("J"),
     Run.nfev,
     Run.nit,
     Run.stable,
@@ -44,39 +47,55 @@ RUN_COLUMNS = (
 
 _STUDY_EXISTS = select(Study.id).where(Study.id == bindparam("study_id"))
 _RUN_IN_FULL = select(*RUN_COLUMNS, Run.optimizer_config).where(Run.id == bindparam("run_id"))
+_ALL_RUNS = (
+    select(*RUN_COLUMNS, Run.optimizer_config)
+    .where(Run.study_id == bindparam("study_id"))
+    .order_by(Run.index)
+)
+_HISTORIES = (
+    select(RunHistory.run_id, RunHistory.iteration, RunHistory.nfev, RunHistory.best_f)
+    .where(RunHistory.run_id.in_(bindparam("run_ids", expanding=True)))
+    .order_by(RunHistory.run_id, RunHistory.iteration)
+)
+
+
+@lru_cache(maxsize=2)
+def _page_of_runs(after: bool) -> AnySelect:
+    query = select(*RUN_COLUMNS).where(Run.study_id == bindparam("study_id"))
+    if after:
+        query = query.where(Run.index > bindparam("after"))
+    return query.order_by(Run.index).limit(bindparam("limit"))
 
 
 def list_runs(
-    session: Session, study_id: int, *, limit: int, cursor: str | None = None
-) -> Page[Row[Any]]:
+    session: Reader, study_id: int, *, limit: int, cursor: str | None = None
+) -> Page[AnyRow]:
     """Return a page of a study's runs (rows of :data:`RUN_COLUMNS`) in index order
     (StudyNotFound if the study is missing)."""
-    query = select(*RUN_COLUMNS).where(Run.study_id == study_id).order_by(Run.index)
-    query = query.limit(limit + 1)
+    parameters = {"study_id": study_id, "limit": limit + 1}
     if cursor is not None:
         try:
-            query = query.where(Run.index > decode_cursor(cursor))
+            parameters["after"] = decode_cursor(cursor)
         except InvalidCursor:
             _require_study(session, study_id)  # a missing study is a 404 before a bad cursor
             raise
-    rows = list(session.execute(query))
+    rows = list(session.execute(_page_of_runs(cursor is not None), parameters))
     if not rows:  # rows imply that the study exists
         _require_study(session, study_id)
     return page_of(rows, limit, lambda run: run.run_index)
 
 
-def _require_study(session: Session, study_id: int) -> None:
+def _require_study(session: Reader, study_id: int) -> None:
     if session.execute(_STUDY_EXISTS, {"study_id": study_id}).first() is None:
         raise StudyNotFound(f"study {study_id} does not exist")
 
 
-def all_runs(session: Session, study_id: int) -> list[Row[Any]]:
+def all_runs(session: Reader, study_id: int) -> list[AnyRow]:
     """Return every run of a study in index order, in full (with ``optimizer_config``)."""
-    query = select(*RUN_COLUMNS, Run.optimizer_config).where(Run.study_id == study_id)
-    return list(session.execute(query.order_by(Run.index)))
+    return list(session.execute(_ALL_RUNS, {"study_id": study_id}))
 
 
-def get_run(session: Session, run_id: int) -> Row[Any]:
+def get_run(session: Reader, run_id: int) -> AnyRow:
     """Return run ``run_id`` in full (with ``optimizer_config``; RunNotFound when missing)."""
     row = session.execute(_RUN_IN_FULL, {"run_id": run_id}).one_or_none()
     if row is None:
@@ -84,21 +103,16 @@ def get_run(session: Session, run_id: int) -> Row[Any]:
     return row
 
 
-def run_history(session: Session, run_id: int) -> list[Row[Any]]:
+def run_history(session: Reader, run_id: int) -> list[AnyRow]:
     """Return the best-so-far history of a run (``iteration``, ``nfev``, ``best_f``)."""
     return histories(session, [run_id])[run_id]
 
 
-def histories(session: Session, run_ids: list[int]) -> dict[int, list[Row[Any]]]:
+def histories(session: Reader, run_ids: list[int]) -> dict[int, list[AnyRow]]:
     """Return the histories of several runs in one query, by run id."""
-    found: dict[int, list[Row[Any]]] = {run_id: [] for run_id in run_ids}
+    found: dict[int, list[AnyRow]] = {run_id: [] for run_id in run_ids}
     if run_ids:
-        query = (
-            select(RunHistory.run_id, RunHistory.iteration, RunHistory.nfev, RunHistory.best_f)
-            .where(RunHistory.run_id.in_(run_ids))
-            .order_by(RunHistory.run_id, RunHistory.iteration)
-        )
-        for row in session.execute(query):
+        for row in session.execute(_HISTORIES, {"run_ids": run_ids}):
             found[row.run_id].append(row)
     return found
 

@@ -2,7 +2,8 @@
 
 The reads behind the API's resources select the columns a resource shows and return rows
 (attribute access by column name), not ORM entities: no identity map, no JSON column decoded
-that the response does not carry (``bench/results/api_profile.txt``).
+that the response does not carry (``bench/results/api_profile.txt``). They take a
+:data:`~drivetune.service.queries.Reader`.
 """
 
 from __future__ import annotations
@@ -10,15 +11,17 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from datetime import datetime
+from functools import lru_cache
 from typing import Any
 
-from sqlalchemy import Row, bindparam, func, select
+from sqlalchemy import bindparam, func, select
 from sqlalchemy.orm import Session
 
 from drivetune.jobs.errors import StudyNotFound
 from drivetune.jobs.models import TERMINAL_RUN_STATUSES, Run, RunStatus, Study
 from drivetune.jobs.spec import StudySpec
 from drivetune.jobs.studies import EnqueueResult, cancel_study, enqueue_study
+from drivetune.service.queries import AnyRow, AnySelect, Reader
 from drivetune.service.queries.pagination import Page, decode_cursor, page_of
 from drivetune.service.submission import describe_for_submission
 
@@ -71,7 +74,7 @@ STUDY_COLUMNS = (
 _STUDY_IN_FULL = select(*STUDY_COLUMNS, Study.problem).where(Study.id == bindparam("study_id"))
 
 
-def read_study(session: Session, study_id: int) -> Row[Any]:
+def read_study(session: Reader, study_id: int) -> AnyRow:
     """Return study ``study_id`` in full (:data:`STUDY_COLUMNS` and ``problem``) as a row.
 
     Raises
@@ -99,35 +102,52 @@ def get_study(session: Session, study_id: int) -> Study:
     return study
 
 
-def get_studies(session: Session, study_ids: Sequence[int]) -> list[Row[Any]]:
+_STUDIES_BY_ID: AnySelect = select(
+    Study.id, Study.name, Study.status, Study.structure, Study.optimizer, Study.problem_hash
+).where(Study.id.in_(bindparam("ids", expanding=True)))
+
+
+def get_studies(session: Reader, study_ids: Sequence[int]) -> list[AnyRow]:
     """Return the studies in the order of ``study_ids`` (rows of ``id``, ``name``, ``status``,
     ``structure``, ``optimizer``, ``problem_hash``); a missing one raises StudyNotFound."""
-    query = select(
-        Study.id, Study.name, Study.status, Study.structure, Study.optimizer, Study.problem_hash
-    ).where(Study.id.in_(study_ids))
-    found = {s.id: s for s in session.execute(query)}
+    found = {s.id: s for s in session.execute(_STUDIES_BY_ID, {"ids": list(study_ids)})}
     missing = [i for i in study_ids if i not in found]
     if missing:
         raise StudyNotFound(f"study {missing[0]} does not exist")
     return [found[i] for i in study_ids]
 
 
+@lru_cache(maxsize=16)
+def _page_of_studies(after: bool, status: bool, structure: bool, optimizer: bool) -> AnySelect:
+    """The statement of a page of studies with the given filters (bound parameters)."""
+    query = select(*STUDY_COLUMNS).order_by(Study.id.desc()).limit(bindparam("limit"))
+    if after:
+        query = query.where(Study.id < bindparam("after"))
+    if status:
+        query = query.where(Study.status == bindparam("status"))
+    if structure:
+        query = query.where(Study.structure == bindparam("structure"))
+    if optimizer:
+        query = query.where(Study.optimizer == bindparam("optimizer"))
+    return query
+
+
 def list_studies(
-    session: Session,
+    session: Reader,
     *,
     limit: int,
     cursor: str | None = None,
     status: str | None = None,
     structure: int | None = None,
     optimizer: str | None = None,
-) -> Page[Row[Any]]:
+) -> Page[AnyRow]:
     """Return a page of studies (rows of :data:`STUDY_COLUMNS`), newest first, optionally
     filtered.
 
     Parameters
     ----------
     session
-        An open session.
+        An open session or connection.
     limit
         Page size.
     cursor
@@ -140,20 +160,28 @@ def list_studies(
     Page
         The studies and the cursor of the next page.
     """
-    query = select(*STUDY_COLUMNS).order_by(Study.id.desc()).limit(limit + 1)
+    parameters: dict[str, Any] = {"limit": limit + 1}
     if cursor is not None:
-        query = query.where(Study.id < decode_cursor(cursor))
-    if status is not None:
-        query = query.where(Study.status == status)
-    if structure is not None:
-        query = query.where(Study.structure == structure)
-    if optimizer is not None:
-        query = query.where(Study.optimizer == optimizer)
-    rows = list(session.execute(query))
+        parameters["after"] = decode_cursor(cursor)
+    for name, value in (("status", status), ("structure", structure), ("optimizer", optimizer)):
+        if value is not None:
+            parameters[name] = value
+    query = _page_of_studies(
+        cursor is not None, status is not None, structure is not None, optimizer is not None
+    )
+    rows = list(session.execute(query, parameters))
     return page_of(rows, limit, lambda study: study.id)
 
 
-def study_progress(session: Session, studies: Sequence[Any]) -> dict[int, StudyProgress]:
+_SPENT = func.coalesce(Run.nfev, Run.progress_nfev, 0)
+_PROGRESS = (
+    select(Run.study_id, Run.status, func.count(), func.sum(_SPENT))
+    .where(Run.study_id.in_(bindparam("ids", expanding=True)))
+    .group_by(Run.study_id, Run.status)
+)
+
+
+def study_progress(session: Reader, studies: Sequence[Any]) -> dict[int, StudyProgress]:
     """Return the progress of each study (entities or rows with ``id``, ``n_runs`` and
     ``max_evals``), in one grouped query.
 
@@ -164,12 +192,7 @@ def study_progress(session: Session, studies: Sequence[Any]) -> dict[int, StudyP
     counts: dict[int, dict[str, int]] = {i: {s.value: 0 for s in RunStatus} for i in ids}
     done: dict[int, int] = dict.fromkeys(ids, 0)
     if ids:
-        spent = func.coalesce(Run.nfev, Run.progress_nfev, 0)
-        rows = session.execute(
-            select(Run.study_id, Run.status, func.count(), func.sum(spent))
-            .where(Run.study_id.in_(ids))
-            .group_by(Run.study_id, Run.status)
-        ).all()
+        rows = session.execute(_PROGRESS, {"ids": ids}).all()
         for study_id, status, count, evaluations in rows:
             counts[study_id][status] = int(count)
             done[study_id] += int(evaluations or 0)
@@ -193,16 +216,19 @@ def runs_by_index(session: Session, study_id: int, indices: Sequence[int | None]
     return {run.index: run for run in session.execute(query).scalars()}
 
 
-def run_refs(session: Session, study_id: int, indices: Sequence[int | None]) -> dict[int, Row[Any]]:
+_RUN_REFS: AnySelect = select(
+    Run.id, Run.index.label("run_index"), Run.status, Run.J.label("J"), Run.gains
+).where(Run.study_id == bindparam("study_id"), Run.index.in_(bindparam("indices", expanding=True)))
+
+
+def run_refs(session: Reader, study_id: int, indices: Sequence[int | None]) -> dict[int, AnyRow]:
     """Return short references (``id``, ``run_index``, ``status``, ``J``, ``gains``) to the
     runs of a study with the given indices (None entries ignored), by index."""
     wanted = sorted({i for i in indices if i is not None})
     if not wanted:
         return {}
-    query = select(Run.id, Run.index.label("run_index"), Run.status, Run.J, Run.gains).where(
-        Run.study_id == study_id, Run.index.in_(wanted)
-    )
-    return {row.run_index: row for row in session.execute(query)}
+    rows = session.execute(_RUN_REFS, {"study_id": study_id, "indices": wanted})
+    return {row.run_index: row for row in rows}
 
 
 def submit_study(

@@ -6,10 +6,9 @@ from typing import Annotated
 
 from fastapi import APIRouter, Query, Request
 from fastapi.responses import Response
-from sqlalchemy.orm import Session
 
 from drivetune.reports.stats import compare_samples
-from drivetune.service.api.deps import in_read_session
+from drivetune.service.api.deps import in_read_transaction
 from drivetune.service.api.errors import ApiProblem
 from drivetune.service.api.routes.params import MAX_ID, OptimizerName
 from drivetune.service.api.schemas.analysis import (
@@ -21,7 +20,7 @@ from drivetune.service.api.schemas.analysis import (
 )
 from drivetune.service.api.schemas.common import problem_responses
 from drivetune.service.api.views import json_response, run_path
-from drivetune.service.queries import rankings
+from drivetune.service.queries import Reader, rankings
 
 router = APIRouter(tags=["analysis"])
 
@@ -51,11 +50,11 @@ async def leaderboard(
     limit: Annotated[int, Query(ge=1, le=200)] = 20,
 ) -> Response:
     """The lowest-J succeeded runs across all studies of the same problem."""
-    return await in_read_session(request, _leaderboard, structure, problem, optimizer, limit)
+    return await in_read_transaction(request, _leaderboard, structure, problem, optimizer, limit)
 
 
 def _leaderboard(
-    session: Session, structure: int, problem: str | None, optimizer: str | None, limit: int
+    session: Reader, structure: int, problem: str | None, optimizer: str | None, limit: int
 ) -> Response:
     problem_hash = problem or rankings.default_problem_hash(structure)
     rows = rankings.leaderboard(
@@ -122,10 +121,10 @@ async def compare(
 ) -> Response:
     """Per study best/median/mean/worst/std of J and success rate against the best J seen;
     pairwise two-sided Mann–Whitney U with Holm correction and Vargha–Delaney A12."""
-    return await in_read_session(request, _compare, parse_study_ids(studies), tolerance)
+    return await in_read_transaction(request, _compare, parse_study_ids(studies), tolerance)
 
 
-def _compare(session: Session, study_ids: list[int], tolerance: float) -> Response:
+def _compare(session: Reader, study_ids: list[int], tolerance: float) -> Response:
     samples = rankings.study_samples(session, study_ids)
     result = compare_samples([s.sample for s in samples], tolerance=tolerance)
     rows = []

@@ -9,21 +9,19 @@ from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Query, Request
 from fastapi.responses import Response
-from sqlalchemy import Row
-from sqlalchemy.orm import Session
 
 from drivetune.service.api import views
-from drivetune.service.api.deps import in_read_session
+from drivetune.service.api.deps import in_read_transaction
 from drivetune.service.api.routes.params import StudyId
 from drivetune.service.api.schemas.common import problem_responses
-from drivetune.service.queries import runs, studies
+from drivetune.service.queries import AnyRow, Reader, runs, studies
 
 router = APIRouter(tags=["studies"])
 
 METRIC_COLUMNS = ("rmse_track", "rmse_tors", "itae_track", "itae_tors")
 
 
-def _csv(gain_names: list[str], rows: list[Row[Any]]) -> str:
+def _csv(gain_names: list[str], rows: list[AnyRow]) -> str:
     labels = sorted({label for run in rows for label in (run.metrics or {})})
     header = ["index", "seed", "status", "attempts", "J", "nfev", "nit", "stable", *gain_names]
     header += [f"{m}@{label}" for label in labels for m in METRIC_COLUMNS]
@@ -68,10 +66,10 @@ async def export_study(
     format: Annotated[Literal["csv", "json"], Query(description="csv or json")] = "csv",
 ) -> Response:
     """Download a study's results: CSV of the runs, or JSON with the study, runs and histories."""
-    return await in_read_session(request, _export, study_id, format)
+    return await in_read_transaction(request, _export, study_id, format)
 
 
-def _export(session: Session, study_id: int, format: str) -> Response:
+def _export(session: Reader, study_id: int, format: str) -> Response:
     study = studies.read_study(session, study_id)
     rows = runs.all_runs(session, study_id)
     filename = f"drivetune-study-{study_id}.{format}"

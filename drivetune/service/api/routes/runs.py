@@ -4,14 +4,13 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Request
 from fastapi.responses import Response
-from sqlalchemy.orm import Session
 
 from drivetune.service.api import views
-from drivetune.service.api.deps import in_read_session
+from drivetune.service.api.deps import in_read_transaction
 from drivetune.service.api.routes.params import Cursor, Limit, RunId, StudyId
 from drivetune.service.api.schemas.common import problem_responses
 from drivetune.service.api.schemas.runs import RunDetail, RunPage
-from drivetune.service.queries import runs
+from drivetune.service.queries import Reader, runs
 
 router = APIRouter(tags=["runs"])
 
@@ -26,10 +25,10 @@ async def list_runs(
     study_id: StudyId, request: Request, limit: Limit = 100, cursor: Cursor = None
 ) -> Response:
     """Runs by index: seed, status, attempts, gains, J, nfev, metrics, stability, progress."""
-    return await in_read_session(request, _list, study_id, limit, cursor)
+    return await in_read_transaction(request, _list, study_id, limit, cursor)
 
 
-def _list(session: Session, study_id: int, limit: int, cursor: str | None) -> Response:
+def _list(session: Reader, study_id: int, limit: int, cursor: str | None) -> Response:
     page = runs.list_runs(session, study_id, limit=limit, cursor=cursor)
     body = RunPage(items=[views.run_out(r) for r in page.items], next_cursor=page.next_cursor)
     return views.json_response(body)
@@ -43,9 +42,9 @@ def _list(session: Session, study_id: int, limit: int, cursor: str | None) -> Re
 )
 async def get_run(run_id: RunId, request: Request) -> Response:
     """One run with its optimiser configuration and best-so-far history."""
-    return await in_read_session(request, _detail, run_id)
+    return await in_read_transaction(request, _detail, run_id)
 
 
-def _detail(session: Session, run_id: int) -> Response:
+def _detail(session: Reader, run_id: int) -> Response:
     run = runs.get_run(session, run_id)
     return views.json_response(views.run_detail(run, runs.run_history(session, run_id)))

@@ -14,7 +14,7 @@ from drivetune.service.api import views
 from drivetune.service.api.deps import (
     JobSettingsDep,
     WriteAccess,
-    in_read_session,
+    in_read_transaction,
     in_write_session,
 )
 from drivetune.service.api.routes.params import (
@@ -27,7 +27,7 @@ from drivetune.service.api.routes.params import (
 )
 from drivetune.service.api.schemas.common import problem_responses
 from drivetune.service.api.schemas.studies import StudyDetail, StudyPage
-from drivetune.service.queries import studies
+from drivetune.service.queries import Reader, studies
 from drivetune.service.submission import validate_submission
 
 router = APIRouter(prefix="/studies", tags=["studies"])
@@ -92,11 +92,11 @@ async def list_studies(
 ) -> Response:
     """Studies, newest first, filtered by status, structure and optimiser; cursor pagination."""
     state = status.value if status is not None else None
-    return await in_read_session(request, _list, state, structure, optimizer, limit, cursor)
+    return await in_read_transaction(request, _list, state, structure, optimizer, limit, cursor)
 
 
 def _list(
-    session: Session,
+    session: Reader,
     status: str | None,
     structure: int | None,
     optimizer: str | None,
@@ -123,10 +123,10 @@ def _list(
 )
 async def get_study(study_id: StudyId, request: Request) -> Response:
     """Status, progress, summary, best and preferred run, and links of one study."""
-    return await in_read_session(request, _detail, study_id)
+    return await in_read_transaction(request, _detail, study_id)
 
 
-def _detail(session: Session, study_id: int) -> Response:
+def _detail(session: Reader, study_id: int) -> Response:
     return views.json_response(views.study_detail(session, studies.read_study(session, study_id)))
 
 
