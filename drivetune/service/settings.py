@@ -41,8 +41,20 @@ class ServiceSettings(BaseSettings):
     simulate_max_samples
         Largest ``POST /simulate``: samples per inertia × number of inertias.
     api_threads
-        Threads that run the (synchronous) routes at once; the default matches the database
-        connection pool (5 + 10 overflow), so no route thread waits for a connection.
+        Threads that run the synchronous routes at once (health, catalog, the controller, the
+        reproduction; not the common reads and writes, see ``api_db_threads``).
+    api_db_threads
+        Threads that run the database work of the common routes at once (studies, runs,
+        leaderboard, comparison, export: query, serialisation and commit in one thread per
+        request), for reads and, separately, as many for writes (submit, cancel), so a read
+        never waits behind a write waiting for SQLite's write lock. Few is faster: a thread
+        waiting for Python's interpreter lock costs a context switch at each SQLite call, and
+        with 15 of them the API's CPU per request under load was 1.5-2 times that with one
+        (``bench/results/load_threads.txt``). One would be fastest, but then one slow read
+        (a large export, the first leaderboard loading the engine) holds up all the others.
+        Raise it for a database with network latency (PostgreSQL on another host). The
+        connection pool keeps ``api_threads + 2 * api_db_threads`` connections, so no thread
+        waits for one.
     worker_status_file
         Where ``drivetune serve`` publishes how many of its workers are alive
         (:mod:`drivetune.service.worker_status`), for ``/readyz``; set by ``serve`` itself.
@@ -74,6 +86,7 @@ class ServiceSettings(BaseSettings):
     header_timeout_seconds: float = Field(default=10.0, gt=0.0, le=3600.0)
     simulate_max_samples: int = Field(default=120_000, ge=100, le=2_000_000)
     api_threads: int = Field(default=15, ge=1, le=200)
+    api_db_threads: int = Field(default=2, ge=1, le=200)
     worker_status_file: Path | None = None
     analysis_processes: int = Field(default=1, ge=1, le=64)
     analysis_queue: int = Field(default=4, ge=0, le=1000)

@@ -118,7 +118,8 @@ def create_app(
         engine = make_engine(
             database_url or jobs.database_url,
             busy_timeout_seconds=jobs.sqlite_busy_timeout_seconds,
-            pool_size=service.api_threads,  # one kept connection per route thread: no reconnects
+            # one kept connection per thread that may hold one: no waits, no reconnects
+            pool_size=service.api_threads + 2 * service.api_db_threads,
         )
 
     @asynccontextmanager
@@ -148,7 +149,7 @@ def create_app(
     compute = ComputePool(
         service.analysis_processes, service.analysis_queue, service.analysis_timeout_seconds
     )
-    app.state.database = Database.on(engine)
+    app.state.database = Database.on(engine, service.api_db_threads)
     app.state.compute = compute
     app.state.job_settings = jobs
     app.state.service_settings = service

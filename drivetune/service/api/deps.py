@@ -41,16 +41,26 @@ from drivetune.service.settings import ServiceSettings
 
 @dataclass(frozen=True)
 class Database:
-    """The app's engine and its read and write session factories."""
+    """The app's engine, its read and write session factories, and the limiters of the
+    threads that run :func:`in_read_transaction` and :func:`in_write_session`."""
 
     engine: Engine
     read: sessionmaker[Session]
     write: sessionmaker[Session]
+    read_threads: anyio.CapacityLimiter
+    write_threads: anyio.CapacityLimiter
 
     @classmethod
-    def on(cls, engine: Engine) -> Database:
-        """Build the factories for ``engine``."""
-        return cls(engine, session_factory(engine), session_factory(engine, write=True))
+    def on(cls, engine: Engine, threads: int = 2) -> Database:
+        """Build the factories for ``engine``, with at most ``threads`` read transactions
+        and as many write transactions at once."""
+        return cls(
+            engine,
+            session_factory(engine),
+            session_factory(engine, write=True),
+            anyio.CapacityLimiter(threads),
+            anyio.CapacityLimiter(threads),
+        )
 
 
 # Dependencies that do no I/O are ``async def``: FastAPI runs sync ones in the thread pool, a
@@ -113,14 +123,18 @@ async def in_read_transaction(request: Request, work: Callable[..., T], *args: A
     transaction always ends in its thread).
     """
     database: Database = request.app.state.database
-    return await anyio.to_thread.run_sync(_in_transaction, database.engine, work, args)
+    return await anyio.to_thread.run_sync(
+        _in_transaction, database.engine, work, args, limiter=database.read_threads
+    )
 
 
 async def in_write_session(request: Request, work: Callable[..., T], *args: Any) -> T:
     """Run ``work(session, *args)`` in one pool thread, in a write session (SQLite:
     ``BEGIN IMMEDIATE``) committed before this returns, as :func:`in_read_transaction`."""
     database: Database = request.app.state.database
-    return await anyio.to_thread.run_sync(_in_session, database.write, work, args)
+    return await anyio.to_thread.run_sync(
+        _in_session, database.write, work, args, limiter=database.write_threads
+    )
 
 
 DatabaseDep = Annotated[Database, Depends(get_database)]
