@@ -15,7 +15,7 @@ from contextlib import asynccontextmanager
 from typing import Any
 
 import anyio
-from fastapi import APIRouter, FastAPI
+from fastapi import FastAPI
 from fastapi.openapi.utils import get_openapi
 from sqlalchemy import Engine
 
@@ -159,10 +159,10 @@ def create_app(
         max_bytes=service.max_body_bytes,
         read_timeout=service.body_timeout_seconds,
     )
-    api = APIRouter(prefix=API_PREFIX, responses=problem_responses(500, 503))
-    for module in API_ROUTERS:
-        api.include_router(module.router)
-    app.include_router(api)
+    for module in API_ROUTERS:  # each straight onto the app: one router level less to match
+        app.include_router(
+            module.router, prefix=API_PREFIX, responses=problem_responses(500, 503)
+        )
     install_dashboard(app)
     app.include_router(health.router, responses=problem_responses(500))
     app.openapi = lambda: _openapi(app)  # type: ignore[method-assign]
