@@ -18,6 +18,13 @@ runs) and a long Structure 3 study with two runs in progress, built once by a re
 
 With ``--concurrency N`` the requests of one endpoint are issued N at a time (the thread pool
 and the event loop then interleave them, as under load).
+
+``--instructions`` counts instead of timing, the figure that other processes cannot disturb:
+it runs this benchmark twice under ``valgrind --tool=callgrind`` (a few minutes), with 20 and
+with 20 + ``--requests`` requests per endpoint, and divides the difference in instructions
+executed by the difference in requests (the mix's mean; start-up cancels out).
+
+    .venv/bin/python bench/api_cpu.py --db /tmp/drivetune-api-cpu.sqlite --instructions
 """
 
 from __future__ import annotations
@@ -35,9 +42,11 @@ import importlib.util  # noqa: E402
 import json  # noqa: E402
 import logging  # noqa: E402
 import os  # noqa: E402
+import re  # noqa: E402
 import shutil  # noqa: E402
 import sqlite3  # noqa: E402
 import statistics  # noqa: E402
+import subprocess  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 from typing import Any  # noqa: E402
@@ -176,6 +185,26 @@ async def measure(
     }
 
 
+def count_instructions(db: Path, requests: int) -> dict[str, Any]:
+    """Instructions per request of the mix, from two runs under callgrind (see the module)."""
+    counts = {}
+    endpoints = 5
+    for n in (20, 20 + requests):
+        with tempfile.TemporaryDirectory(prefix="drivetune-callgrind-") as tmp:
+            command = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={tmp}/out"]
+            command += [sys.executable, __file__, "--db", str(db), "--repeats", "1"]
+            command += ["--requests", str(n)]
+            done = subprocess.run(command, capture_output=True, text=True, check=True)
+        match = re.search(r"Collected : (\d+)", done.stderr)
+        if match is None:
+            raise RuntimeError(f"no instruction count from callgrind:\n{done.stderr[-2000:]}")
+        counts[n] = int(match.group(1))
+        log.info("%d requests per endpoint: %d instructions", n, counts[n])
+    low, high = sorted(counts)
+    per_request = (counts[high] - counts[low]) / (endpoints * (high - low))
+    return {"requests": endpoints * (high - low), "instructions_per_request": per_request}
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark; return 0 (figures are reported, not judged)."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -184,12 +213,24 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--concurrency", type=int, default=1)
     parser.add_argument("--json", action="store_true", help="print the figures as JSON")
+    parser.add_argument(
+        "--instructions", action="store_true", help="count instructions under callgrind"
+    )
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
     logging.getLogger("httpx").setLevel(logging.WARNING)
     logging.getLogger("alembic").setLevel(logging.WARNING)
     import uvloop
 
+    if args.instructions:
+        database(args.db)  # built once, outside valgrind
+        counted = count_instructions(args.db, args.requests)
+        millions = counted["instructions_per_request"] / 1e6
+        print(
+            f"in-process ASGI reads under callgrind: {millions:.2f} million instructions per "
+            f"request (mean of the mix, {counted['requests']} requests)"
+        )
+        return 0
     db, ids = database(args.db)
     try:
         load_before = os.getloadavg()

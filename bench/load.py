@@ -22,6 +22,7 @@ shared).
     .venv/bin/python bench/load.py --mode closed --clients 50 --idle-workers
     .venv/bin/python bench/load.py --clients 10 --seconds 5 --json
     .venv/bin/python bench/load.py --mode closed --idle-workers --py-spy /tmp/serve.txt
+    .venv/bin/python bench/load.py --mode closed --idle-workers --perf /tmp/serve.perf
 """
 
 from __future__ import annotations
@@ -299,6 +300,8 @@ def print_report(report: dict[str, Any]) -> None:
     overall = report["overall"]
     wall = report["wall_seconds"]
     workers = "2 idle workers" if report["idle_workers"] else "2 busy workers"
+    if report.get("worker_nice") is not None:
+        workers += f" at --worker-nice {report['worker_nice']}"
     if report["mode"] == "open":
         load = f"open loop, {report['rate']:g} requests/s ({report['clients']} connections)"
     else:
@@ -348,11 +351,16 @@ def _cpu_seconds(processes: list[psutil.Process]) -> float:
 
 
 def _start_py_spy(output: Path, api: list[psutil.Process]) -> subprocess.Popen[bytes]:
-    """Sample the API process (200 Hz, collapsed stacks) until :func:`_stop_py_spy`."""
+    """Sample the API process (200 Hz, collapsed stacks) until :func:`_stop_py_spy`.
+
+    Only the thread holding the interpreter lock is sampled (``--gil``): in a server whose
+    threads wait for the lock, py-spy would otherwise count the waiting threads as busy in
+    whatever released it (a SQLite call), several times over.
+    """
     if len(api) != 1:
         raise SystemExit("--py-spy profiles one API process: use --api-processes 1")
     py_spy = Path(sys.executable).with_name("py-spy")
-    command = [str(py_spy if py_spy.exists() else "py-spy"), "record", "--format", "raw"]
+    command = [str(py_spy if py_spy.exists() else "py-spy"), "record", "--format", "raw", "--gil"]
     command += ["--rate", "200", "--pid", str(api[0].pid), "--output", str(output)]
     process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     time.sleep(1.0)  # attached before the load starts
@@ -363,6 +371,26 @@ def _stop_py_spy(process: subprocess.Popen[bytes]) -> None:
     process.send_signal(signal.SIGINT)  # py-spy writes its output on SIGINT
     _, err = process.communicate(timeout=60)
     log.info("py-spy: %s", err.decode(errors="replace").strip().splitlines()[-1:])
+
+
+def _start_perf(output: Path, api: list[psutil.Process]) -> subprocess.Popen[bytes]:
+    """Record the API process's native stacks (cpu-clock, 499 Hz) until :func:`_stop_perf`."""
+    if len(api) != 1:
+        raise SystemExit("--perf records one API process: use --api-processes 1")
+    command = ["perf", "record", "-e", "cpu-clock", "-F", "499", "-g"]
+    command += ["-p", str(api[0].pid), "-o", str(output)]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    time.sleep(1.0)
+    return process
+
+
+def _stop_perf(process: subprocess.Popen[bytes], output: Path) -> None:
+    process.send_signal(signal.SIGINT)
+    process.wait(timeout=60)
+    report = ["perf", "report", "-i", str(output), "--stdio", "--no-children", "-g", "none"]
+    with open(f"{output}.txt", "w") as text:
+        subprocess.run([*report, "--sort", "dso,sym"], stdout=text, stderr=subprocess.DEVNULL)
+    log.info("perf: %s and its symbols in %s.txt", output, output)
 
 
 def _load_average() -> str:
@@ -382,6 +410,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--api-processes", type=int, default=1, help="serve --api-processes (default 1)"
     )
+    parser.add_argument(
+        "--worker-nice",
+        type=int,
+        default=None,
+        help="serve --worker-nice: niceness added to the workers (serve's default: 10)",
+    )
     parser.add_argument("--json", action="store_true", help="print the figures as JSON")
     parser.add_argument(
         "--py-spy",
@@ -390,6 +424,13 @@ def main(argv: list[str] | None = None) -> int:
         help="profile the API process during the load with py-spy (collapsed stacks to FILE; "
         "summarise with bench/profile_summary.py); one API process only",
     )
+    parser.add_argument(
+        "--perf",
+        type=Path,
+        metavar="FILE",
+        help="record the API process's native stacks with perf during the load (perf.data to "
+        "FILE, its symbol report to FILE.txt; summarise with bench/profile_summary.py --perf)",
+    )
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s: %(message)s")
     logging.getLogger("httpx").setLevel(logging.WARNING)
@@ -397,7 +438,8 @@ def main(argv: list[str] | None = None) -> int:
         server = ServeProcess(
             Path(tmp),
             workers=2,
-            args=["--api-processes", str(args.api_processes)],
+            args=["--api-processes", str(args.api_processes)]
+            + ([] if args.worker_nice is None else ["--worker-nice", str(args.worker_nice)]),
             env={"DRIVETUNE_API_TOKEN": ""},
         )
         url = server.start()
@@ -408,6 +450,7 @@ def main(argv: list[str] | None = None) -> int:
             api = api_processes(server.pid, args.api_processes)
             load_before = _load_average()
             profiler = _start_py_spy(args.py_spy, api) if args.py_spy else None
+            recorder = _start_perf(args.perf, api) if args.perf else None
             cpu_before = _cpu_seconds(api)
             if args.mode == "open":
                 report = asyncio.run(run_open_loop(url, ids, args.rate, args.seconds))
@@ -416,10 +459,13 @@ def main(argv: list[str] | None = None) -> int:
             cpu = _cpu_seconds(api) - cpu_before
             if profiler is not None:
                 _stop_py_spy(profiler)
+            if recorder is not None:
+                _stop_perf(recorder, args.perf)
             report.update(
                 mode=args.mode,
                 idle_workers=args.idle_workers,
                 api_processes=args.api_processes,
+                worker_nice=args.worker_nice,
                 load_before=load_before,
                 load_after=_load_average(),
                 api_cpu_ms_per_request=1000.0 * cpu / max(1, report["requests"]),

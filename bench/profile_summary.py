@@ -11,13 +11,12 @@ perf (``perf report --stdio --no-children -g none --sort dso,sym`` of ``perf rec
 cpu-clock``) sees native code, including what py-spy cannot: the cyclic garbage collector,
 float parsing, the kernel (thread wake-ups), SQLite itself.
 
-    py-spy record --format raw -r 250 -o /tmp/api.txt -- .venv/bin/python bench/api_cpu.py
-    .venv/bin/python bench/profile_summary.py /tmp/api.txt --exclude _find_and_load
     .venv/bin/python bench/load.py --mode closed --idle-workers --py-spy /tmp/serve.txt
     .venv/bin/python bench/profile_summary.py /tmp/serve.txt
-    perf record -e cpu-clock -F 499 -g -p PID -o /tmp/perf.data -- sleep 15
-    perf report -i /tmp/perf.data --stdio --no-children -g none --sort dso,sym > /tmp/sym.txt
-    .venv/bin/python bench/profile_summary.py --perf /tmp/sym.txt
+    .venv/bin/python bench/load.py --mode closed --idle-workers --perf /tmp/serve.perf
+    .venv/bin/python bench/profile_summary.py --perf /tmp/serve.perf.txt
+    py-spy record --format raw -r 250 -o /tmp/api.txt -- .venv/bin/python bench/api_cpu.py
+    .venv/bin/python bench/profile_summary.py /tmp/api.txt --exclude _find_and_load
 """
 
 from __future__ import annotations
