@@ -20,9 +20,9 @@ With ``--concurrency N`` the requests of one endpoint are issued N at a time (th
 and the event loop then interleave them, as under load).
 
 ``--instructions`` counts instead of timing, the figure that other processes cannot disturb:
-it runs this benchmark twice under ``valgrind --tool=callgrind`` (a few minutes), with 20 and
-with 20 + ``--requests`` requests per endpoint, and divides the difference in instructions
-executed by the difference in requests (the mix's mean; start-up cancels out).
+it runs this benchmark once under ``valgrind --tool=callgrind`` (a few minutes), zeroing the
+counters before each endpoint's ``--requests`` requests and dumping them after, and reports
+the instructions executed per request (all threads; start-up and warm-up excluded).
 
     .venv/bin/python bench/api_cpu.py --db /tmp/drivetune-api-cpu.sqlite --instructions
 """
@@ -167,10 +167,12 @@ async def measure(
             target = API + path
             samples = []
             for _ in range(repeats):
+                _callgrind("--zero")  # under --instructions: count this endpoint's requests only
                 started = time.process_time()
                 for _ in range(requests // concurrency):
                     await asyncio.gather(*(driver.get(target) for _ in range(concurrency)))
                 cpu = time.process_time() - started
+                _callgrind("--dump")
                 samples.append(1000.0 * cpu / (requests // concurrency * concurrency))
             results[label] = {"min_ms": min(samples), "median_ms": statistics.median(samples)}
     mean_min = statistics.fmean(r["min_ms"] for r in results.values())
@@ -185,24 +187,37 @@ async def measure(
     }
 
 
+def _callgrind(command: str) -> None:
+    """Zero or dump the counters of callgrind when it runs this process (``--instructions``)."""
+    if os.environ.get("DRIVETUNE_API_CPU_CALLGRIND"):
+        subprocess.run(["callgrind_control", command, str(os.getpid())], capture_output=True)
+
+
 def count_instructions(db: Path, requests: int) -> dict[str, Any]:
-    """Instructions per request of the mix, from two runs under callgrind (see the module)."""
-    counts = {}
-    endpoints = 5
-    for n in (20, 20 + requests):
-        with tempfile.TemporaryDirectory(prefix="drivetune-callgrind-") as tmp:
-            command = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={tmp}/out"]
-            command += [sys.executable, __file__, "--db", str(db), "--repeats", "1"]
-            command += ["--requests", str(n)]
-            done = subprocess.run(command, capture_output=True, text=True, check=True)
-        match = re.search(r"Collected : (\d+)", done.stderr)
-        if match is None:
-            raise RuntimeError(f"no instruction count from callgrind:\n{done.stderr[-2000:]}")
-        counts[n] = int(match.group(1))
-        log.info("%d requests per endpoint: %d instructions", n, counts[n])
-    low, high = sorted(counts)
-    per_request = (counts[high] - counts[low]) / (endpoints * (high - low))
-    return {"requests": endpoints * (high - low), "instructions_per_request": per_request}
+    """Instructions per request of every endpoint, from one run under callgrind whose counters
+    are zeroed before and dumped after each endpoint's requests (see the module)."""
+    with tempfile.TemporaryDirectory(prefix="drivetune-callgrind-") as tmp:
+        command = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={tmp}/out"]
+        command += [sys.executable, __file__, "--db", str(db), "--repeats", "1"]
+        command += ["--requests", str(requests)]
+        env = {**os.environ, "DRIVETUNE_API_CPU_CALLGRIND": "1"}
+        subprocess.run(command, capture_output=True, text=True, check=True, env=env)
+        dumps = sorted(Path(tmp).glob("out.*"), key=lambda p: int(p.name.rsplit(".", 1)[1]))
+        totals = []
+        for dump in dumps:
+            match = re.search(r"^summary: (\d+)", dump.read_text(), flags=re.MULTILINE)
+            if match is not None:
+                totals.append(int(match.group(1)))
+    bench = _load_bench()
+    labels = [label for label, _ in bench.request_mix({"finished": 0, "busy": 0})]
+    if len(totals) < len(labels):
+        raise RuntimeError(f"callgrind wrote {len(totals)} dumps, expected {len(labels)}")
+    by_endpoint = {label: total / requests for label, total in zip(labels, totals, strict=False)}
+    return {
+        "requests": requests,
+        "by_endpoint": by_endpoint,
+        "instructions_per_request": statistics.fmean(by_endpoint.values()),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -225,11 +240,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.instructions:
         database(args.db)  # built once, outside valgrind
         counted = count_instructions(args.db, args.requests)
-        millions = counted["instructions_per_request"] / 1e6
         print(
-            f"in-process ASGI reads under callgrind: {millions:.2f} million instructions per "
-            f"request (mean of the mix, {counted['requests']} requests)"
+            f"in-process ASGI reads under callgrind, {counted['requests']} requests per "
+            "endpoint: million instructions per request"
         )
+        for label, value in counted["by_endpoint"].items():
+            print(f"  {label:<28} {value / 1e6:6.2f}")
+        print(f"  {'mix (mean)':<28} {counted['instructions_per_request'] / 1e6:6.2f}")
         return 0
     db, ids = database(args.db)
     try:
