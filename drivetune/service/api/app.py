@@ -160,9 +160,7 @@ def create_app(
         read_timeout=service.body_timeout_seconds,
     )
     for module in API_ROUTERS:  # each straight onto the app: one router level less to match
-        app.include_router(
-            module.router, prefix=API_PREFIX, responses=problem_responses(500, 503)
-        )
+        app.include_router(module.router, prefix=API_PREFIX, responses=problem_responses(500, 503))
     install_dashboard(app)
     app.include_router(health.router, responses=problem_responses(500))
     app.openapi = lambda: _openapi(app)  # type: ignore[method-assign]
