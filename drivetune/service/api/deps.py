@@ -29,7 +29,7 @@ from typing import Annotated, Any, TypeVar
 import anyio
 from fastapi import Depends, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
-from sqlalchemy import Engine
+from sqlalchemy import Connection, Engine
 from sqlalchemy.orm import Session, sessionmaker
 
 from drivetune.jobs.db import session_factory
@@ -90,24 +90,19 @@ async def get_compute_pool(request: Request) -> ComputePool:
 T = TypeVar("T")
 
 
-def _in_session(factory: sessionmaker[Session], work: Callable[..., T], args: tuple[Any, ...]) -> T:
-    with factory() as session:  # closed (its connection returned) however this ends
+def _in_transaction(
+    begin: Callable[[], Session] | Callable[[], Connection],
+    work: Callable[..., T],
+    args: tuple[Any, ...],
+) -> T:
+    """``work(handle, *args)`` on a new session or connection, committed when it returns,
+    rolled back when it raises; closed (its connection back in the pool) however it ends."""
+    with begin() as handle:
         try:
-            result = work(session, *args)
-            session.commit()
+            result = work(handle, *args)
+            handle.commit()
         except BaseException:
-            session.rollback()
-            raise
-    return result
-
-
-def _in_transaction(engine: Engine, work: Callable[..., T], args: tuple[Any, ...]) -> T:
-    with engine.connect() as connection:  # returned to the pool however this ends
-        try:
-            result = work(connection, *args)
-            connection.commit()
-        except BaseException:
-            connection.rollback()
+            handle.rollback()
             raise
     return result
 
@@ -124,7 +119,7 @@ async def in_read_transaction(request: Request, work: Callable[..., T], *args: A
     """
     database: Database = request.app.state.database
     return await anyio.to_thread.run_sync(
-        _in_transaction, database.engine, work, args, limiter=database.read_threads
+        _in_transaction, database.engine.connect, work, args, limiter=database.read_threads
     )
 
 
@@ -133,7 +128,7 @@ async def in_write_session(request: Request, work: Callable[..., T], *args: Any)
     ``BEGIN IMMEDIATE``) committed before this returns, as :func:`in_read_transaction`."""
     database: Database = request.app.state.database
     return await anyio.to_thread.run_sync(
-        _in_session, database.write, work, args, limiter=database.write_threads
+        _in_transaction, database.write, work, args, limiter=database.write_threads
     )
 
 
