@@ -329,11 +329,7 @@ def _run_fresh(fresh) -> None:
         run_batch(
             1,
             X,
-            plant=problem.plant,
-            observer=problem.observer,
-            scenario=problem.scenario,
-            scales=problem.inertia,
-            options=problem.options,
+            **problem.loop_arguments,
         )
     finally:
         kernels.closed_loop = original
@@ -373,11 +369,7 @@ def kernel_only(problem: Problem, threads: int, block: int | None = None):
         run_batch(
             problem.structure,
             gain_matrix(problem.structure, X),
-            plant=problem.plant,
-            observer=problem.observer,
-            scenario=problem.scenario,
-            scales=problem.inertia,
-            options=problem.options,
+            **problem.loop_arguments,
             threads=threads,
             block=block,
         )
@@ -662,11 +654,7 @@ def main() -> int:
         out = run_batch(
             1,
             gain_matrix(1, X),
-            plant=problem.plant,
-            observer=problem.observer,
-            scenario=problem.scenario,
-            scales=problem.inertia,
-            options=problem.options,
+            **problem.loop_arguments,
         )
         engine_raw = sum(w * out.sums[:, c] for c, w in enumerate(problem.weights.as_tuple()))
         engine_raw = engine_raw / problem.scenario.steps

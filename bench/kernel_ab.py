@@ -63,13 +63,7 @@ def main() -> int:
     problem = Problem(structure=1)
     lo, hi = problem.bounds_array.T
     X = gain_matrix(1, np.random.default_rng(0).uniform(lo, hi, size=(args.batch, lo.size)))
-    kwargs = dict(
-        plant=problem.plant,
-        observer=problem.observer,
-        scenario=problem.scenario,
-        scales=problem.inertia,
-        options=problem.options,
-    )
+    kwargs = problem.loop_arguments
     current = simulation.kernels
     print(f"load average {' '.join(f'{v:.2f}' for v in os.getloadavg())} (shared machine)")
     with tempfile.TemporaryDirectory() as folder:

@@ -181,6 +181,19 @@ class Problem:
     def options(self) -> LoopOptions:
         return LoopOptions(self.delay, self.ideal_feedback)
 
+    @property
+    def loop_arguments(self) -> dict[str, Any]:
+        """The closed loop this problem simulates, as keyword arguments of
+        :func:`~drivetune.engine.simulation.run_batch`: plant, observer, scenario, inertia
+        scales and loop options."""
+        return {
+            "plant": self.plant,
+            "observer": self.observer,
+            "scenario": self.scenario,
+            "scales": self.inertia,
+            "options": self.options,
+        }
+
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Problem:
         """Build from a JSON-style dict; only ``structure`` is required. Unknown keys raise."""
@@ -271,11 +284,7 @@ class Problem:
         out = run_batch(
             self.structure,
             X,
-            plant=self.plant,
-            observer=self.observer,
-            scenario=self.scenario,
-            scales=self.inertia,
-            options=self.options,
+            **self.loop_arguments,
             squared=self.error == "squared",
             tail_fraction=self.tail_fraction,
             threads=threads,

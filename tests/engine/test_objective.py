@@ -184,11 +184,7 @@ def test_kernel_sums_are_bitwise_independent_of_the_batch(structure):
     problem = Problem(structure=structure)
     X = random_candidates(problem, 32, seed=structure)
     kwargs = dict(
-        plant=problem.plant,
-        observer=problem.observer,
-        scenario=problem.scenario,
-        scales=problem.inertia,
-        options=problem.options,
+        **problem.loop_arguments,
         tail_fraction=problem.tail_fraction,
     )
     batch = run_batch(structure, X, **kwargs)
