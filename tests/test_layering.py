@@ -27,6 +27,9 @@ FORBIDDEN: dict[str, frozenset[str]] = {
     "jobs": frozenset({"service", "cli", "reports", "client"}),
     "reports": frozenset({"service", "cli"}),
     "service": frozenset({"cli"}),
+    # the simulated bench is a second implementation of the drive: it talks to the service over
+    # HTTP only and computes nothing with the engine it is meant to check
+    "testbench": frozenset({"engine", "optimizers", "export", "jobs", "service", "cli", "reports"}),
 }
 
 
