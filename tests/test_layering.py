@@ -21,12 +21,19 @@ PACKAGE = ROOT / "drivetune"
 
 #: Package → the drivetune packages it must never import (at any depth, lazily or not).
 FORBIDDEN: dict[str, frozenset[str]] = {
-    "engine": frozenset({"optimizers", "export", "jobs", "service", "cli", "reports", "client"}),
+    "engine": frozenset(
+        {"optimizers", "export", "jobs", "service", "cli", "reports", "client", "identify"}
+        | {"testbench"}
+    ),
     "optimizers": frozenset({"engine", "export", "jobs", "service", "cli", "reports", "client"}),
     "export": frozenset({"optimizers", "jobs", "service", "cli", "reports", "client"}),
     "jobs": frozenset({"service", "cli", "reports", "client"}),
     "reports": frozenset({"service", "cli"}),
     "service": frozenset({"cli"}),
+    # identification fits the engine's twin to traces: a pure library above the engine only
+    "identify": frozenset(
+        {"optimizers", "export", "jobs", "service", "cli", "reports", "client", "testbench"}
+    ),
     # the simulated bench is a second implementation of the drive: it talks to the service over
     # HTTP only and computes nothing with the engine it is meant to check
     "testbench": frozenset({"engine", "optimizers", "export", "jobs", "service", "cli", "reports"}),
