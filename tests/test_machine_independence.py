@@ -1,4 +1,5 @@
-"""Scores and seeded runs are the same bits whatever BLAS kernels the machine's OpenBLAS picks.
+"""Scores and seeded runs are the same bits whatever BLAS kernels the machine's OpenBLAS picks,
+and whatever vector extensions numpy dispatches its elementwise functions to.
 
 OpenBLAS chooses its kernels by CPU; ``OPENBLAS_CORETYPE`` forces one, so three kernel families
 stand in for three machines. With ``scipy.linalg.expm`` in the discretisation, J differed in its
@@ -6,6 +7,12 @@ last bits between them (and between an Intel AVX-512 Xeon and an AMD EPYC, which
 gate's baseline). The optimisers written on numpy alone repeat bit for bit too; ``cmaes`` and
 ``auto`` do not (the ``cmaes`` library's eigendecomposition and scipy's L-BFGS-B call LAPACK and
 BLAS), which docs/deployment.md says.
+
+numpy picks its elementwise kernels by CPU too: on an AVX-512 host (``X86_V4``) ``np.exp`` runs a
+SIMD implementation that differs from the C library's in the last bit of about one value in
+twenty, and Structure 3's lag coefficient ``exp(−Ts/td)`` once came from it, so S3 scores
+differed between this AMD EPYC (Zen 4) and the Zen 3 host the gate's baseline came from.
+``NPY_DISABLE_CPU_FEATURES`` turns those kernels off, standing in for a host without them.
 """
 
 from __future__ import annotations
@@ -61,3 +68,30 @@ def test_scores_and_numpy_optimiser_runs_are_the_same_bits_under_every_blas_kern
     for core in CORES[1:]:
         for part in ("matrices", "J", "runs"):
             assert results[core][part] == first[part], f"{part}: {core} differs from {CORES[0]}"
+
+
+SCORES = """
+import json
+import numpy as np
+from drivetune.engine.problem import Problem
+problem = Problem(structure=3)
+box = problem.bounds_array
+X = box[:, 0] + np.random.default_rng(5).random((400, box.shape[0])) * (box[:, 1] - box[:, 0])
+print(json.dumps([float(v).hex() for v in problem.evaluate(X).J]))
+"""
+
+
+def test_scores_do_not_depend_on_numpys_vector_kernels() -> None:
+    def scores(env: dict[str, str]) -> list[str]:
+        done = subprocess.run(
+            [sys.executable, "-c", SCORES],
+            env={**os.environ, **env},
+            capture_output=True,
+            text=True,
+            timeout=600,
+            check=True,
+        )
+        return json.loads(done.stdout.strip().splitlines()[-1])
+
+    without_avx512 = scores({"NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR"})
+    assert scores({}) == without_avx512

@@ -117,8 +117,9 @@ def controller_coefficients(
     if structure == 3:
         td = X[:, 4]
         if delay == "lag":
-            with np.errstate(divide="ignore"):
-                ctrl[5] = np.where(td > 0.0, np.exp(-Ts / np.where(td > 0.0, td, 1.0)), 0.0)
+            # the C library's exp, one value at a time: numpy's SIMD exp (AVX-512 hosts) differs
+            # in the last bit of about one value in twenty, and scores must not depend on the CPU
+            ctrl[5] = [math.exp(-Ts / t) if t > 0.0 else 0.0 for t in td.tolist()]
         else:
             delay_steps = np.rint(td / Ts).astype(np.int64)
     return np.ascontiguousarray(ctrl), delay_steps
