@@ -21,6 +21,7 @@ import json
 import os
 import subprocess
 import sys
+from typing import Any
 
 import pytest
 
@@ -37,11 +38,13 @@ from drivetune.reports.repeatability.gate import objective_fingerprint
 phi, gam = zoh(*plant_matrices(0.203, 0.609, 0.0026), 5e-4)
 obs_a, obs_b = discrete_observer(0.203, Observer(), 5e-4)
 runs = {}
-for name in ("bioa", "pso", "gwo", "de", "random"):
-    spec = {"problem": {"structure": 1}, "optimizer": {"name": name},
+from drivetune.optimizers.presets import resolve_label
+for label in ("bioa", "bioa:paper", "pso", "gwo", "de", "random"):
+    name, overrides = resolve_label(label)
+    spec = {"problem": {"structure": 1}, "optimizer": {"name": name, "config": overrides},
             "budget": {"max_evals": 400}, "runs": 1, "seed": 3}
     result = execute_run(spec, 0)
-    runs[name] = [result.J.hex(), [float(g).hex() for g in result.gains.values()]]
+    runs[label] = [result.J.hex(), [float(g).hex() for g in result.gains.values()]]
 print(json.dumps({
     "J": objective_fingerprint((1, 3)),
     "matrices": [m.ravel().tolist() for m in (phi, gam, obs_a, obs_b)],
@@ -50,10 +53,10 @@ print(json.dumps({
 """
 
 
-def run_with_core(core: str) -> dict:
+def run_with(env: dict[str, str], program: str = PROGRAM) -> Any:
     done = subprocess.run(
-        [sys.executable, "-c", PROGRAM],
-        env={**os.environ, "OPENBLAS_CORETYPE": core},
+        [sys.executable, "-c", program],
+        env={**os.environ, **env},
         capture_output=True,
         text=True,
         timeout=600,
@@ -63,7 +66,7 @@ def run_with_core(core: str) -> dict:
 
 
 def test_scores_and_numpy_optimiser_runs_are_the_same_bits_under_every_blas_kernel() -> None:
-    results = {core: run_with_core(core) for core in CORES}
+    results = {core: run_with({"OPENBLAS_CORETYPE": core}) for core in CORES}
     first = results[CORES[0]]
     for core in CORES[1:]:
         for part in ("matrices", "J", "runs"):
@@ -81,17 +84,9 @@ print(json.dumps([float(v).hex() for v in problem.evaluate(X).J]))
 """
 
 
-def test_scores_do_not_depend_on_numpys_vector_kernels() -> None:
-    def scores(env: dict[str, str]) -> list[str]:
-        done = subprocess.run(
-            [sys.executable, "-c", SCORES],
-            env={**os.environ, **env},
-            capture_output=True,
-            text=True,
-            timeout=600,
-            check=True,
-        )
-        return json.loads(done.stdout.strip().splitlines()[-1])
-
-    without_avx512 = scores({"NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR"})
-    assert scores({}) == without_avx512
+def test_scores_and_runs_do_not_depend_on_numpys_vector_kernels() -> None:
+    without_avx512 = {"NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR"}
+    assert run_with({}, SCORES) == run_with(without_avx512, SCORES)
+    default, reduced = run_with({}), run_with(without_avx512)
+    for part in ("matrices", "J", "runs"):
+        assert default[part] == reduced[part], part

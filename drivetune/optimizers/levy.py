@@ -90,5 +90,9 @@ def levy_steps(rng: np.random.Generator, shape: tuple[int, ...], beta: float) ->
         Float64 steps of ``shape``; ``|s|`` has tail index β.
     """
     u, v = mantegna_draws(rng, shape, beta)
-    steps: np.ndarray = u / np.abs(v) ** (1.0 / float(beta))
+    exponent = 1.0 / float(beta)
+    # the C library's pow, one value at a time: numpy's SIMD power (AVX-512 hosts) differs in the
+    # last bit of some values, and a seeded run must be the same bits on every machine
+    scale = np.array([math.pow(a, exponent) for a in np.abs(v).ravel().tolist()])
+    steps: np.ndarray = u / scale.reshape(v.shape)
     return steps

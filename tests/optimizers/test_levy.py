@@ -40,7 +40,9 @@ def test_empirical_scale_of_u_matches_sigma_u(beta: float) -> None:
 def test_steps_are_u_over_v_to_the_one_over_beta_from_the_passed_rng() -> None:
     steps = levy_steps(np.random.default_rng(3), (4, 5), 1.5)
     u, v = mantegna_draws(np.random.default_rng(3), (4, 5), 1.5)
-    np.testing.assert_array_equal(steps, u / np.abs(v) ** (1 / 1.5))
+    # the C library's pow, as levy_steps takes it (numpy's SIMD power differs on AVX-512 hosts)
+    scale = np.array([[math.pow(abs(x), 1 / 1.5) for x in row] for row in v.tolist()])
+    np.testing.assert_array_equal(steps, u / scale)
     assert not np.array_equal(steps, levy_steps(np.random.default_rng(4), (4, 5), 1.5))
 
 
