@@ -17,10 +17,12 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any, Protocol
+from functools import partial
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from drivetune.jobs.chunks import chunked_objective
 from drivetune.jobs.errors import InvalidJobArgument, RunStopped
 from drivetune.jobs.models import RunStatus
 from drivetune.jobs.outcome import RunOutcome
@@ -50,6 +52,23 @@ class ProgressLike(Protocol):
 RunCallback = Callable[[ProgressLike], bool | None]
 """Called once per optimiser iteration; returning True stops the run."""
 
+
+@runtime_checkable
+class RenewingCallback(Protocol):
+    """A run callback that can also be asked, without progress, whether to stop.
+
+    The worker's :class:`~drivetune.jobs.worker.LeaseKeeper` is one: :func:`execute_run` then
+    scores every batch in chunks and calls ``renew()`` before each (:mod:`drivetune.jobs.chunks`),
+    so a cancel, a lost lease or a shutdown stops the run inside a long iteration.
+    """
+
+    def __call__(self, progress: ProgressLike, /) -> bool | None: ...
+
+    def renew(self) -> bool:
+        """Renew or check the lease when due; True to stop the run."""
+        ...
+
+
 Executor = Callable[[StudySpec | Mapping[str, Any], int, RunCallback | None], RunOutcome]
 """The signature of :func:`execute_run` (the worker accepts any executor of this shape)."""
 
@@ -72,6 +91,7 @@ def execute_run(
         ``default_rng(SeedSequence(spec.seed).spawn(spec.runs)[run_index])``.
     callback
         Called with the optimiser's progress once per iteration; returning True stops the run.
+        A :class:`RenewingCallback` is also asked before every chunk of a batch.
     evaluate
         False to skip the evaluation of the best gains: ``stable`` is then None and
         ``metrics`` and ``stability`` are empty; everything else is bit-identical.
@@ -84,7 +104,8 @@ def execute_run(
     Raises
     ------
     RunStopped
-        When the callback stopped the run (nothing is evaluated then).
+        When the callback stopped the run, at the end of an iteration or (a
+        :class:`RenewingCallback`) inside one; nothing is evaluated then.
     ValueError
         For a bad problem or optimiser configuration, naming the field.
     """
@@ -108,8 +129,11 @@ def execute_run(
 
     threads = engine_threads(default=1)  # workers scale by processes, one core each
 
-    def objective(X: np.ndarray) -> np.ndarray:
-        return problem.batch_objective(X, threads=threads)
+    objective: Callable[[np.ndarray], np.ndarray] = (
+        chunked_objective(problem, threads=threads, should_stop=callback.renew)
+        if isinstance(callback, RenewingCallback)
+        else partial(problem.batch_objective, threads=threads)
+    )
 
     result = minimize(
         parsed.optimizer.name,

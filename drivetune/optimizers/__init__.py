@@ -17,7 +17,7 @@ schema. numpy, scipy and the ``cmaes`` package only.
 
 from __future__ import annotations
 
-from drivetune.optimizers.config import OptimizerConfig
+from drivetune.optimizers.config import MAX_POPULATION, OptimizerConfig
 from drivetune.optimizers.driver import Budget, OptimizationResult, Progress
 from drivetune.optimizers.errors import OptimizerError
 from drivetune.optimizers.registry import (
@@ -29,6 +29,7 @@ from drivetune.optimizers.registry import (
 )
 
 __all__ = [
+    "MAX_POPULATION",
     "Budget",
     "Progress",
     "OptimizationResult",

@@ -31,7 +31,7 @@ import dataclasses
 import numpy as np
 
 from drivetune.optimizers import cmaes
-from drivetune.optimizers.config import OptimizerConfig, option
+from drivetune.optimizers.config import MAX_POPULATION, OptimizerConfig, option
 from drivetune.optimizers.driver import RunState
 from drivetune.optimizers.unwind import call_library, score_or_unwind
 
@@ -56,7 +56,10 @@ class Config(OptimizerConfig):
     """Parameters of the recommended tuner (in the box normalised to ``[0, 1]^d``)."""
 
     population: int = option(
-        8, "CMA-ES population λ of the first global phase (as cmaes' default).", minimum=4
+        8,
+        "CMA-ES population λ of the first global phase (as cmaes' default).",
+        minimum=4,
+        maximum=MAX_POPULATION,
     )
     sigma0: float = option(
         0.3,

@@ -104,7 +104,7 @@ from typing import Literal
 
 import numpy as np
 
-from drivetune.optimizers.config import OptimizerConfig, option
+from drivetune.optimizers.config import MAX_POPULATION, OptimizerConfig, option
 from drivetune.optimizers.driver import RunState
 from drivetune.optimizers.levy import levy_steps
 
@@ -128,7 +128,10 @@ class Config(OptimizerConfig):
     """BiOA parameters; every field beyond ``population`` is a reconstruction choice."""
 
     population: int = option(
-        20, "Population size P (seeds, then grown specimens, per iteration).", minimum=2
+        20,
+        "Population size P (seeds, then grown specimens, per iteration).",
+        minimum=2,
+        maximum=MAX_POPULATION,
     )
     seed_weight: float = option(
         0.05,

@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from drivetune.optimizers.config import OptimizerConfig, option
+from drivetune.optimizers.config import MAX_POPULATION, OptimizerConfig, option
 from drivetune.optimizers.driver import RunState
 
 if TYPE_CHECKING:
@@ -63,6 +63,7 @@ class Config(OptimizerConfig):
         "Population λ of the first start (candidates per generation); 8 is the cmaes "
         "library's default 4 + floor(3 ln d) for d = 4 and 5 (the drive's structures).",
         minimum=4,
+        maximum=MAX_POPULATION,
     )
     sigma0: float = option(
         0.3,

@@ -23,7 +23,16 @@ from typing import Any, ClassVar, Literal, Self
 
 from drivetune.optimizers.errors import OptimizerError
 
-__all__ = ["OptimizerConfig", "option"]
+__all__ = ["MAX_POPULATION", "OptimizerConfig", "option"]
+
+MAX_POPULATION = 10_000
+"""Largest population (candidates per iteration) of every optimiser's ``Config``.
+
+More than 300 times the largest default (30, PSO, GWO and DE). One iteration is the unit of
+progress reports and history rows, and a population of 10,000 on the longest horizon
+(2·10^6 samples) is already many minutes of one core per iteration; the worker still stops inside
+an iteration (:mod:`drivetune.jobs.chunks`). The API answers a larger one 422 and the CLI exits 2,
+naming ``optimizer.config.population`` (``batch_size`` for random search)."""
 
 _JSON_TYPES: dict[type, str] = {bool: "boolean", int: "integer", float: "number", str: "string"}
 

@@ -32,7 +32,7 @@ from typing import Literal
 
 import numpy as np
 
-from drivetune.optimizers.config import OptimizerConfig, option
+from drivetune.optimizers.config import MAX_POPULATION, OptimizerConfig, option
 from drivetune.optimizers.driver import RunState
 from drivetune.optimizers.unwind import call_library, score_or_unwind
 
@@ -66,7 +66,10 @@ class Config(OptimizerConfig):
     """Differential-evolution parameters (names and defaults follow scipy where it has them)."""
 
     population: int = option(
-        30, "Population size S (scipy needs S >= 5; evaluated per generation).", minimum=5
+        30,
+        "Population size S (scipy needs S >= 5; evaluated per generation).",
+        minimum=5,
+        maximum=MAX_POPULATION,
     )
     strategy: Strategy = option("best1bin", "scipy's mutation/crossover strategy.")
     mutation_min: float = option(

@@ -19,7 +19,7 @@ import dataclasses
 
 import numpy as np
 
-from drivetune.optimizers.config import OptimizerConfig, option
+from drivetune.optimizers.config import MAX_POPULATION, OptimizerConfig, option
 from drivetune.optimizers.driver import RunState, linear_schedule
 
 __all__ = ["Config", "search", "CITATION", "DESCRIPTION"]
@@ -37,7 +37,12 @@ _LEADERS = 3
 class Config(OptimizerConfig):
     """GWO parameters."""
 
-    population: int = option(30, "Pack size (wolves evaluated per iteration).", minimum=_LEADERS)
+    population: int = option(
+        30,
+        "Pack size (wolves evaluated per iteration).",
+        minimum=_LEADERS,
+        maximum=MAX_POPULATION,
+    )
     a_start: float = option(2.0, "Value of a at the first update.", minimum=0.0)
     a_end: float = option(0.0, "Value of a at the last update the budget allows.", minimum=0.0)
 

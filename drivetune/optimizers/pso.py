@@ -23,7 +23,7 @@ from typing import Literal
 
 import numpy as np
 
-from drivetune.optimizers.config import OptimizerConfig, option
+from drivetune.optimizers.config import MAX_POPULATION, OptimizerConfig, option
 from drivetune.optimizers.driver import RunState, linear_schedule
 from drivetune.optimizers.errors import OptimizerError
 
@@ -48,7 +48,9 @@ def constriction_factor(phi: float) -> float:
 class Config(OptimizerConfig):
     """PSO parameters; ``c1``/``c2`` left ``None`` take the chosen variant's published values."""
 
-    population: int = option(30, "Swarm size (particles evaluated per iteration).", minimum=2)
+    population: int = option(
+        30, "Swarm size (particles evaluated per iteration).", minimum=2, maximum=MAX_POPULATION
+    )
     variant: Literal["inertia", "constriction"] = option(
         "constriction",
         "Velocity update: 'inertia' (Shi & Eberhart 1998, w linearly w_start -> w_end) or "

@@ -9,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 from typing import ClassVar
 
-from drivetune.optimizers.config import OptimizerConfig, option
+from drivetune.optimizers.config import MAX_POPULATION, OptimizerConfig, option
 from drivetune.optimizers.driver import RunState
 
 __all__ = ["Config", "search", "CITATION", "DESCRIPTION"]
@@ -27,7 +27,9 @@ class Config(OptimizerConfig):
 
     population_field: ClassVar[str] = "batch_size"
 
-    batch_size: int = option(50, "Points drawn and evaluated per iteration.", minimum=1)
+    batch_size: int = option(
+        50, "Points drawn and evaluated per iteration.", minimum=1, maximum=MAX_POPULATION
+    )
 
 
 def search(run: RunState, config: Config) -> None:

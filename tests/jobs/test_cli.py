@@ -64,6 +64,7 @@ def test_tune_prints_table_1_layout_and_statistics(capsys: pytest.CaptureFixture
         (["--config", "nonsense=1"], "unknown key nonsense"),
         (["--budget", "0"], "must be >= 1"),
         (["--runs", "100000"], "runs"),
+        (["--config", "population=10001"], "population: must be <= 10000"),
     ],
 )
 def test_tune_errors_are_one_line_with_exit_code_2(

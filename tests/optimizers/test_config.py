@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from drivetune.optimizers import (
+    MAX_POPULATION,
     REGISTRY,
     Budget,
     OptimizerError,
@@ -45,6 +46,18 @@ def test_non_positive_population_names_the_field(name: str, size: int) -> None:
     field = REGISTRY[name].config_class.population_field
     with pytest.raises(OptimizerError, match=rf"^{field}: must be >= \d+, got {size}"):
         run(name, config={field: size})
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_population_above_the_maximum_names_the_field_and_the_schema_states_it(
+    name: str,
+) -> None:
+    config_class = REGISTRY[name].config_class
+    field = config_class.population_field
+    assert config_class.json_schema()["properties"][field]["maximum"] == MAX_POPULATION
+    config_class.parse({field: MAX_POPULATION})  # the maximum itself is admissible
+    with pytest.raises(OptimizerError, match=rf"^{field}: must be <= 10000, got 10001$"):
+        run(name, config={field: MAX_POPULATION + 1})
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -28,6 +28,10 @@ PROBLEM_JSON = "application/problem+json"
         ({"optimizer": {"name": "simulated_annealing"}}, "unknown optimiser"),
         ({"optimizer": {"name": "pso", "config": {"swarm": 3}}}, "unknown key"),
         ({"optimizer": {"name": "pso", "config": {"population": 1}}}, "population"),
+        (
+            {"optimizer": {"name": "pso", "config": {"population": 20_000}}},
+            "optimizer.config.population: must be <= 10000",
+        ),
         ({"budget": {"max_evals": 5}}, "smaller than one population"),
         ({"problem": {"structure": 4}}, "structure"),
         ({"problem": {"structure": 1, "bounds": {"kp": [10, 5]}}}, "bounds.kp"),
