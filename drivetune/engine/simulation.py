@@ -9,12 +9,12 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
 from drivetune.engine import kernels
 from drivetune.engine.blocks import block_ranges, check_block, check_threads, run_blocks
+from drivetune.engine.byte_cache import byte_bounded_cache
 from drivetune.engine.discretize import discrete_observer, plant_matrices, zoh
 from drivetune.engine.errors import EngineError
 from drivetune.engine.linear import linearly_stable
@@ -125,7 +125,16 @@ def controller_coefficients(
     return np.ascontiguousarray(ctrl), delay_steps
 
 
-@lru_cache(maxsize=64)
+LOOP_MATRICES_CACHE_BYTES = 2**20
+"""Per process: ~1,000 problems' discrete matrices (a few hundred bytes each)."""
+
+SIGNAL_CACHE_BYTES = 160 * 2**20
+"""Per process: the signals of one longest scenario (2·10^6 samples: 64 MB at the two inertias
+of a study's runs, 80 MB at the three of its final evaluation) stay cached for the next run of
+the same study; distinct scenarios evict each other (:mod:`.byte_cache`, issue 27)."""
+
+
+@byte_bounded_cache(LOOP_MATRICES_CACHE_BYTES)
 def loop_matrices(
     plant: Plant, observer: Observer, Ts: float, scales: tuple[float, ...]
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -148,12 +157,13 @@ def check_scales(scales: Sequence[float], name: str = "t2_scale") -> tuple[float
     return values
 
 
-@lru_cache(maxsize=64)
+@byte_bounded_cache(SIGNAL_CACHE_BYTES)
 def scenario_signals(scenario: Scenario, lanes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Reference, load and measurement-noise arrays of a scenario (MODEL.md section 5).
 
     The noise of each inertia lane is drawn from ``default_rng(noise_seed)`` in lane order, so the
-    same scenario always gives the same noise. The arrays are cached and read-only.
+    same scenario always gives the same noise. The arrays are read-only and cached within
+    :data:`SIGNAL_CACHE_BYTES` per process.
     """
     N = scenario.steps
     wref = np.full(N, scenario.wref)

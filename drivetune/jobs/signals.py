@@ -32,7 +32,15 @@ def install_signal_handlers(stop: Callable[[], None]) -> SignalHandlers:
         # Not ``stop()`` here: a handler runs on the main thread between two bytecodes, possibly
         # inside ``Event.wait()`` holding the event's (non-reentrant) lock, which ``Event.set()``
         # would then wait for forever — a second Ctrl-C used to hang the worker this way.
-        threading.Thread(target=react, args=(signum,), name="drivetune-signal", daemon=True).start()
+        thread = threading.Thread(
+            target=react, args=(signum,), name="drivetune-signal", daemon=True
+        )
+        thread.start()
+        # A moment for it to land before the main thread computes on: a worker asks its stop
+        # flag before every chunk of a batch (jobs/chunks.py), and without this wait it would
+        # compute one more chunk first. Bounded: when the main thread holds the event's lock the
+        # join times out and the flag is set once the lock is free.
+        thread.join(0.1)
 
     return {signum: signal.signal(signum, handler) for signum in (signal.SIGTERM, signal.SIGINT)}
 

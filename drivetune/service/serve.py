@@ -4,10 +4,12 @@ Start-up order: refuse a non-loopback address without a token, apply the migrati
 listening socket (so a busy port fails before anything else starts), start the workers with the
 jobs layer's supervisor (:class:`drivetune.jobs.supervisor.Supervisor`, which restarts a worker
 that dies and tells ``/readyz`` how many are alive), then serve HTTP in the main thread.
-SIGINT/SIGTERM stop uvicorn (open connections get a few seconds), then the workers: each
-finishes its current optimiser iteration and releases its run back to the queue (a Ctrl-C
-reaches them directly; otherwise they get one SIGTERM from here). Workers run at a lower CPU
-priority, so the API stays responsive while they compute.
+SIGINT/SIGTERM stop the workers first (:mod:`drivetune.service.shutdown`): each gets one
+SIGTERM from here, stops claiming, ends its current chunk of work (:mod:`drivetune.jobs.chunks`,
+well under a second of a core) and releases its run back to the queue without using an attempt,
+or stores the result it was finishing; one still running after ``shutdown_seconds`` is killed.
+Then uvicorn closes the listening socket and gives open connections 5 s. Workers run at a lower
+CPU priority, so the API stays responsive while they compute.
 """
 
 from __future__ import annotations
@@ -175,10 +177,14 @@ def serve(
         refuses (a database that is down is waited for), a port that cannot be bound.
     """
     import uvicorn
-    from uvicorn.supervisors import Multiprocess
 
     from drivetune.service.api import create_app
     from drivetune.service.http_protocol import head_timeout_protocol
+    from drivetune.service.shutdown import (
+        WorkersFirstMultiprocess,
+        WorkersFirstServer,
+        WorkersOnce,
+    )
 
     jobs = job_settings or get_settings()
     service = service_settings or get_service_settings()
@@ -229,6 +235,15 @@ def serve(
     supervisor.renice(options.worker_nice)
     supervisor.start_watching()
     _install_stop_handlers(supervisor)
+
+    def stop_workers() -> bool:
+        if supervisor.processes:
+            log.info("stopping: the workers release their runs, then HTTP closes")
+        # grace 0: stop claiming now (a Ctrl-C reached the workers too; a second signal is safe,
+        # their handler only starts a thread)
+        return supervisor.stop(options.shutdown_seconds, grace=0.0)
+
+    workers_stopped = WorkersOnce(stop_workers)
     log.info(
         "serving http://%s:%d with %d API process(es) and %d worker process(es)",
         _display(host),
@@ -240,12 +255,12 @@ def serve(
         if supervisor.stop_requested:  # a signal may have come during start-up
             pass
         elif options.api_processes == 1:
-            uvicorn.Server(config).run(sockets=[sock])
+            WorkersFirstServer(config, workers_stopped).run(sockets=[sock])
         else:  # its own SIGINT/SIGTERM handling; returns once its children stopped
-            Multiprocess(config, sockets=[sock]).run()
+            WorkersFirstMultiprocess(config, [sock], workers_stopped).run()
     finally:
         sock.close()
-        clean = supervisor.stop(options.shutdown_seconds)
+        clean = workers_stopped()  # already done when a signal stopped the server
         status_file.unlink(missing_ok=True)
         log.info("stopped%s", "" if clean else " (some workers did not exit cleanly)")
     return 0 if clean else 1
