@@ -27,6 +27,7 @@ from sqlalchemy import Engine, delete, func, select, update
 from sqlalchemy.dialects import postgresql, sqlite
 from sqlalchemy.orm import Session
 
+from drivetune.jobs.committed_log import log_after_commit
 from drivetune.jobs.db import run_transaction, session_factory, utcnow
 from drivetune.jobs.errors import InvalidJobArgument, RunNotFound, StudyNotFound
 from drivetune.jobs.models import Run, RunHistory, RunStatus, Study
@@ -228,7 +229,9 @@ class JobQueue:
         run_id, study_id, index, seed, attempts = row
         spec = session.execute(select(Study.spec).where(Study.id == study_id)).scalar_one()
         refresh_study(session, study_id, now=now)
-        log.info(
+        log_after_commit(
+            session,
+            log,
             "claimed run %d (study %d, index %d, attempt %d) for %s, lease until %s",
             run_id,
             study_id,
@@ -322,10 +325,22 @@ class JobQueue:
             lease_expires_at=None,
         )
         if not stored:
-            return self._already_finished_by(session, lease, RunStatus.SUCCEEDED)
+            done = self._already_finished_by(session, lease, RunStatus.SUCCEEDED)
+            if done:  # its commit landed, but its answer was lost: this attempt says so, once
+                log_after_commit(
+                    session,
+                    log,
+                    "finished run %d (study %d, index %d): stored by an earlier attempt",
+                    lease.run_id,
+                    lease.study_id,
+                    lease.index,
+                )
+            return done
         _upsert_history(session, lease.run_id, outcome.history)
         refresh_study(session, lease.study_id, now=now)
-        log.info(
+        log_after_commit(
+            session,
+            log,
             "finished run %d (study %d, index %d): J %.6g, %d evals",
             lease.run_id,
             lease.study_id,
@@ -365,7 +380,9 @@ class JobQueue:
         if not stored:
             return self._already_finished_by(session, lease, RunStatus.FAILED)
         refresh_study(session, lease.study_id, now=now)
-        log.info(
+        log_after_commit(
+            session,
+            log,
             "failed run %d (study %d, index %d): %s",
             lease.run_id,
             lease.study_id,
@@ -402,7 +419,9 @@ class JobQueue:
         if not released:
             return False
         session.execute(delete(RunHistory).where(RunHistory.run_id == lease.run_id))
-        log.info(
+        log_after_commit(
+            session,
+            log,
             "released run %d (study %d, index %d) back to the queue",
             lease.run_id,
             lease.study_id,
@@ -462,7 +481,9 @@ class JobQueue:
                 .execution_options(synchronize_session=False)
             )
             (dead if out_of_attempts else requeued).append(run_id)
-            log.info(
+            log_after_commit(
+                session,
+                log,
                 "swept run %d (study %d): lease of %s expired at %s, attempt %d -> %s",
                 run_id,
                 study_id,

@@ -19,6 +19,7 @@ from sqlalchemy import func, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
+from drivetune.jobs.committed_log import log_after_commit
 from drivetune.jobs.errors import IdempotencyConflict, InvalidJobArgument, StudyNotFound
 from drivetune.jobs.models import (
     TERMINAL_RUN_STATUSES,
@@ -128,7 +129,9 @@ def enqueue_study(
         if existing is None:
             raise
         return _same_request(existing, fingerprints)
-    log.info(
+    log_after_commit(
+        session,
+        log,
         "enqueued study %d: structure %d, %s, %d runs x %d evals, seed %d",
         study.id,
         study.structure,
@@ -217,7 +220,14 @@ def cancel_study(session: Session, study_id: int, *, now: datetime) -> str:
         .execution_options(synchronize_session=False)
     )
     status = refresh_study(session, study_id, now=now)
-    log.info("cancelled study %d (%d runs stopped); status %s", study_id, len(cancelled), status)
+    log_after_commit(
+        session,
+        log,
+        "cancelled study %d (%d runs stopped); status %s",
+        study_id,
+        len(cancelled),
+        status,
+    )
     return status
 
 
@@ -283,7 +293,9 @@ def _close_study(session: Session, study: Study, counts: dict[str, int], now: da
     study.summary = summary
     study.status = status.value
     study.finished_at = now
-    log.info(
+    log_after_commit(
+        session,
+        log,
         "study %d %s: %d/%d runs succeeded, best J %s, preferred run %s",
         study.id,
         status.value,
