@@ -28,7 +28,8 @@ import numpy as np
 
 import drivetune
 from drivetune.engine.discretize import discrete_observer
-from drivetune.engine.parameters import GAIN_NAMES, ObserverDiscretisation, check_finite
+from drivetune.engine.parameters import GAIN_NAMES, ObserverDiscretisation, check_range
+from drivetune.errors import FieldError
 from drivetune.export.errors import ExportError
 
 if TYPE_CHECKING:
@@ -179,12 +180,10 @@ def describe_controller(
             "ideal_feedback: the problem feeds the true ṁs, m̈s, which a drive cannot measure; "
             "export needs the observer"
         )
-    try:
-        Ts = problem.scenario.Ts if Ts is None else check_finite("ts", Ts, positive=True)
-    except ValueError as exc:
-        raise ExportError(str(exc)) from None
-    if Ts > 0.1:
-        raise ExportError(f"ts: a sample time of {Ts:g} s is not a speed loop's (at most 0.1 s)")
+    try:  # the engine's rule for a sample time (FIELD_RANGES), not a second copy of it
+        Ts = problem.scenario.Ts if Ts is None else check_range("scenario.Ts", Ts)
+    except FieldError as exc:
+        raise ExportError(f"ts: {exc.detail} (the engine's scenario.Ts range)") from None
     discretisation = observer or problem.observer.discretisation
     if discretisation not in ("zoh", "euler"):
         raise ExportError(f"observer: must be 'zoh' or 'euler', got {discretisation!r}")

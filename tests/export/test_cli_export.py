@@ -104,7 +104,18 @@ def test_export_of_a_stored_run_records_its_study_and_problem(
         (["--structure", "1", "--format", "c"], "--gains: required with --structure"),
         (["--structure", "1", "--gains", "kp=30", "--format", "c"], "ki: missing gain"),
         (["--structure", "1", "--gains", S1_RUN5, "--format", "c", "--ts", "abc"], "--ts"),
-        (["--structure", "1", "--gains", S1_RUN5, "--format", "c", "--ts", "0"], "ts: must be > 0"),
+        (
+            ["--structure", "1", "--gains", S1_RUN5, "--format", "c", "--ts", "0"],
+            "ts: must lie in [1e-06, 0.1], got 0.0 (the engine's scenario.Ts range)",
+        ),
+        (
+            ["--structure", "1", "--gains", S1_RUN5, "--format", "c", "--ts", "5e-324"],
+            "ts: must lie in [1e-06, 0.1], got 5e-324 (the engine's scenario.Ts range)",
+        ),
+        (
+            ["--structure", "1", "--gains", S1_RUN5, "--format", "c", "--ts", "0.2"],
+            "ts: must lie in [1e-06, 0.1], got 0.2 (the engine's scenario.Ts range)",
+        ),
         (["--structure", "1", "--gains", S1_RUN5, "--format", "rust"], "--format"),
         (["--structure", "1", "--gains", S1_RUN5, "--format", "c", "--run", "2"], "--run/--db"),
         (["--structure", "1", "--gains", S1_RUN5, "--format", "c", "--float", "half"], "--float"),
