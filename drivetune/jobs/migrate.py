@@ -53,9 +53,30 @@ def alembic_config(url: str | None = None) -> Config:
 
 
 def upgrade(url: str | None = None, revision: str = "head") -> None:
-    """Upgrade the database at ``url`` to ``revision``."""
+    """Upgrade the database at ``url`` to ``revision``.
+
+    Raises
+    ------
+    DatabaseConfigurationError
+        When the server refuses the URL itself (an unknown database or role, a wrong password,
+        missing rights), naming the URL without its password.
+    sqlalchemy.exc.SQLAlchemyError
+        Any other database error (an unreachable server: see :func:`upgrade_when_reachable`).
+    """
+    resolved = url or get_settings().database_url
     log.info("migrating database to %s", revision)
-    command.upgrade(alembic_config(url), revision)
+    try:
+        command.upgrade(alembic_config(resolved), revision)
+    except SQLAlchemyError as exc:
+        if is_configuration_error(exc):
+            raise _refused(resolved, exc) from None
+        raise
+
+
+def _refused(url: str, exc: SQLAlchemyError) -> DatabaseConfigurationError:
+    """The error for a URL the server refuses: the URL (password hidden) and why."""
+    shown = make_url(url).render_as_string(hide_password=True)
+    return DatabaseConfigurationError(f"{shown}: {describe_error(exc)}")
 
 
 def upgrade_when_reachable(
@@ -98,8 +119,7 @@ def upgrade_when_reachable(
             command.upgrade(alembic_config(resolved), "head")
         except SQLAlchemyError as exc:
             if is_configuration_error(exc) or not is_outage(exc):
-                shown = make_url(resolved).render_as_string(hide_password=True)
-                raise DatabaseConfigurationError(f"{shown}: {describe_error(exc)}") from None
+                raise _refused(resolved, exc) from None
             stop.wait(link.failed(exc, "applying the migrations"))
             continue
         link.succeeded()

@@ -101,3 +101,19 @@ def test_migrate_then_worker_drains_a_stored_study(
     assert code == 0
     assert queue.study_status(study_id) == "succeeded"
     engine.dispose()
+
+
+def test_migrate_on_a_missing_database_is_one_line_and_exit_2(
+    capsys: pytest.CaptureFixture[str], postgres_url: str
+) -> None:
+    from sqlalchemy.engine import make_url
+
+    missing = make_url(postgres_url).set(database="drivetune_no_such_database")
+    code, out, err = run_cli(
+        capsys, "migrate", "--db", missing.render_as_string(hide_password=False)
+    )
+    assert code == 2 and out == ""
+    (line,) = [x for x in err.splitlines() if "drivetune migrate" in x]
+    assert line.startswith("drivetune migrate: error: postgresql+psycopg://")
+    assert 'database "drivetune_no_such_database" does not exist' in line
+    assert "internal error" not in err and "Traceback" not in err
