@@ -10,6 +10,7 @@ the engine's own loop, without and with measurement noise (:mod:`drivetune.expor
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from drivetune.cli import CliError
@@ -83,6 +84,8 @@ def _cmd_export(args: argparse.Namespace) -> int:
         description = _from_gains(args)
     else:
         description = _from_study(args)
+    if description.warning is not None:
+        sys.stderr.write(f"drivetune export: warning: {description.warning}\n")
     files = render(description, args.format, args.real)
     out = Path(args.out)
     try:

@@ -77,6 +77,16 @@ class ObserverCoefficients:
     gamma: tuple[tuple[float, ...], ...]
 
 
+UNSTABLE_WARNING = (
+    "these gains are flagged unstable on the problem they were tuned on (the loop diverged, "
+    "the torque was still at its limit at the end of the horizon, or the unsaturated loop "
+    "grows): do not deploy this controller"
+)
+"""Exported anyway, with this warning in every file and on the CLI's stderr (issue 27: an
+unstable run used to export as C/JSON/Python without a word). Refusing would hide the
+coefficients from the user studying why the run is unstable; the warning cannot be missed."""
+
+
 @dataclass(frozen=True)
 class ControllerDescription:
     """Everything an implementation of one tuned controller needs (see the module docstring).
@@ -106,8 +116,14 @@ class ControllerDescription:
     problem_hash: str
     tuned_Ts: float
     source: tuple[tuple[str, str], ...]
+    stable: bool
     version: str = drivetune.__version__
     citation: str = CITATION
+
+    @property
+    def warning(self) -> str | None:
+        """What every rendering and the CLI say about gains flagged unstable; None if stable."""
+        return None if self.stable else UNSTABLE_WARNING
 
     @property
     def gain_dict(self) -> dict[str, float]:
@@ -135,6 +151,7 @@ def describe_controller(
     Ts: float | None = None,
     observer: ObserverDiscretisation | None = None,
     source: Mapping[str, Any] | None = None,
+    stable: bool | None = None,
 ) -> ControllerDescription:
     """Describe the discrete controller of ``gains`` as tuned on ``problem``.
 
@@ -154,6 +171,9 @@ def describe_controller(
         The observer's discretisation; default the problem's (exact ZOH unless it says Euler).
     source : mapping, optional
         Provenance to record (study id, run id and index, …), printed in every rendering.
+    stable : bool, optional
+        Whether the gains are stable on ``problem`` (a stored run's flag); evaluated on
+        ``problem`` (eq. 23's flags) when omitted. False adds :data:`UNSTABLE_WARNING`.
 
     Raises
     ------
@@ -229,6 +249,7 @@ def describe_controller(
         problem_hash=problem.problem_hash(),
         tuned_Ts=problem.scenario.Ts,
         source=tuple((str(k), str(v)) for k, v in (source or {}).items()),
+        stable=bool(problem.evaluate(x[None, :]).stable[0]) if stable is None else stable,
     )
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -95,9 +96,10 @@ def test_source_is_recorded_and_the_problem_json_is_canonical() -> None:
         (1, {**RUN5[1], "kp": -1.0}, {}, "kp: must lie in"),
         (1, RUN5[1], {"problem": Problem(structure=3)}, "structure: the gains are for Structure 1"),
         (1, RUN5[1], {"problem": Problem(structure=1, ideal_feedback=True)}, "ideal_feedback"),
-        (1, RUN5[1], {"Ts": 0.0}, "ts: must be > 0"),
+        (1, RUN5[1], {"Ts": 0.0}, "ts: must lie in [1e-06, 0.1], got 0.0 (the engine's"),
         (1, RUN5[1], {"Ts": float("nan")}, "ts: must be finite"),
-        (1, RUN5[1], {"Ts": 0.5}, "ts: a sample time of 0.5 s"),
+        (1, RUN5[1], {"Ts": 0.5}, "ts: must lie in [1e-06, 0.1], got 0.5 (the engine's"),
+        (1, RUN5[1], {"Ts": 5e-324}, "ts: must lie in [1e-06, 0.1], got 5e-324 (the engine's"),
         (1, RUN5[1], {"observer": "tustin"}, "observer: must be 'zoh' or 'euler'"),
         (
             3,
@@ -108,5 +110,5 @@ def test_source_is_recorded_and_the_problem_json_is_canonical() -> None:
     ],
 )
 def test_bad_requests_raise_naming_the_field(structure, gains, kwargs, message) -> None:
-    with pytest.raises(ExportError, match=message.replace("(", r"\(")):
+    with pytest.raises(ExportError, match=re.escape(message)):
         describe_controller(structure, gains, **kwargs)

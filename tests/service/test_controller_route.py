@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 import zipfile
@@ -9,7 +10,10 @@ import zipfile
 from fastapi.testclient import TestClient
 
 from drivetune.engine import Problem
-from tests.helpers.service import API, finish_runs
+from drivetune.export.description import UNSTABLE_WARNING
+from drivetune.jobs.db import make_engine
+from drivetune.jobs.queue import JobQueue
+from tests.helpers.service import API, finish_runs, ranked_outcome
 from tests.helpers.specs import study_spec
 
 PROBLEM_JSON = "application/problem+json"
@@ -86,6 +90,8 @@ def test_errors_are_problems(client: TestClient, db_url: str) -> None:
          "only with format=c"),
         (f"{API}/studies/{study_id}/runs/{runs[0]['id']}/controller", {"ts": 0}, 422, ""),
         (f"{API}/studies/{study_id}/runs/{runs[0]['id']}/controller", {"ts": "nan"}, 422, ""),
+        (f"{API}/studies/{study_id}/runs/{runs[0]['id']}/controller", {"ts": 5e-324}, 422, ""),
+        (f"{API}/studies/{study_id}/runs/{runs[0]['id']}/controller", {"ts": 0.2}, 422, ""),
     ]  # fmt: skip
     for url, params, status, detail in cases:
         response = client.get(url, params=params)
@@ -93,3 +99,21 @@ def test_errors_are_problems(client: TestClient, db_url: str) -> None:
         assert response.headers["content-type"] == PROBLEM_JSON
         body = json.loads(response.text)
         assert body["status"] == status and detail in body["detail"]
+
+
+def test_a_stored_unstable_run_exports_with_the_warning(client: TestClient, db_url: str) -> None:
+    study = client.post(f"{API}/studies", json=study_spec(runs=1)).json()
+    engine = make_engine(db_url)
+    try:
+        queue = JobQueue(engine)
+        lease = queue.claim("test-worker")
+        assert lease is not None
+        outcome = dataclasses.replace(ranked_outcome(lease, 0.5), stable=False)
+        assert queue.finish(lease, outcome)
+    finally:
+        engine.dispose()
+    (run,) = client.get(f"{API}/studies/{study['id']}/runs").json()["items"]
+    response = client.get(f"{API}/studies/{study['id']}/runs/{run['id']}/controller")
+    assert response.status_code == 200, response.text
+    doc = response.json()
+    assert doc["stable"] is False and doc["warning"] == UNSTABLE_WARNING

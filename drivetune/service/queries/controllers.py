@@ -87,4 +87,5 @@ def run_controller(
         Ts=Ts,
         observer=observer,
         source=source,
+        stable=run.stable,  # stored by the run's final evaluation (None: evaluated here)
     )

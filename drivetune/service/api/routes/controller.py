@@ -16,6 +16,7 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Query
 from fastapi.responses import Response
 
+from drivetune.engine.parameters import FIELD_RANGES
 from drivetune.export import render
 from drivetune.export.render_c import HEADER, SOURCE
 from drivetune.service.api.deps import SessionDep
@@ -84,7 +85,12 @@ def export_controller(
     ] = None,
     ts: Annotated[
         float | None,
-        Query(gt=0.0, le=0.1, allow_inf_nan=False, description="The drive's sample time (s)."),
+        Query(
+            ge=FIELD_RANGES["scenario.Ts"][0],  # the engine's rule, not a copy of it
+            le=FIELD_RANGES["scenario.Ts"][1],
+            allow_inf_nan=False,
+            description="The drive's sample time (s).",
+        ),
     ] = None,
     observer: Annotated[
         Literal["zoh", "euler"] | None,

@@ -1,0 +1,56 @@
+"""An unstable run exports with a warning in every file, the JSON and the CLI (issue 27)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from drivetune.cli import main
+from drivetune.engine.problem import Problem
+from drivetune.export import describe_controller, render
+from drivetune.export.description import UNSTABLE_WARNING
+
+UNSTABLE = "kp=0.1,ki=300,k1=0.5,k4=-0.05"  # flagged unstable on the default problem
+STABLE = "kp=30,ki=155.1082,k1=0.1748,k4=0.00057"
+
+
+def gains(text: str) -> dict[str, float]:
+    return {k: float(v) for k, v in (item.split("=") for item in text.split(","))}
+
+
+def test_the_stability_flag_is_the_engines() -> None:
+    problem = Problem(structure=1)
+    for text, stable in ((UNSTABLE, False), (STABLE, True)):
+        d = describe_controller(1, gains(text), problem=problem)
+        assert d.stable is stable and (d.warning is None) is stable
+
+
+@pytest.mark.parametrize("fmt", ["c", "json", "python"])
+def test_every_rendering_of_an_unstable_controller_carries_the_warning(fmt: str) -> None:
+    d = describe_controller(1, gains(UNSTABLE))
+    files = render(d, fmt, "double")
+    for name, text in files.items():
+        flat = " ".join(text.replace("*", " ").replace("#", " ").split())
+        assert "WARNING: these gains are flagged unstable" in flat or fmt == "json", name
+    stable_files = render(describe_controller(1, gains(STABLE)), fmt, "double")
+    assert not any("WARNING" in text for text in stable_files.values())
+    if fmt == "json":
+        (text,) = files.values()
+        doc = json.loads(text)
+        assert doc["stable"] is False and doc["warning"] == UNSTABLE_WARNING
+        (stable_text,) = stable_files.values()
+        assert json.loads(stable_text)["stable"] is True
+        assert "warning" not in json.loads(stable_text)
+
+
+def test_the_cli_says_so_in_one_line(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    args = ["export", "--structure", "1", "--format", "json", "--out", str(tmp_path)]
+    assert main([*args, "--gains", UNSTABLE]) == 0
+    err = capsys.readouterr().err
+    assert [line for line in err.splitlines() if "warning" in line] == [
+        f"drivetune export: warning: {UNSTABLE_WARNING}"
+    ]
+    assert main([*args, "--gains", STABLE]) == 0
+    assert "warning" not in capsys.readouterr().err
