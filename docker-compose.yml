@@ -80,7 +80,9 @@ services:
     command: ["drivetune", "worker"]
     environment:
       <<: *drivetune-env
-    # SIGTERM: the worker ends its optimiser iteration and releases its run back to the queue.
+    # SIGTERM: the worker stops claiming, ends its current chunk of work (well under a second of
+    # a core) and releases its run back to the queue, or finishes the final evaluation it is in
+    # (~2 s of a core at the longest horizon) and stores it (docs/deployment.md, Stopping work).
     stop_grace_period: 30s
     depends_on:
       postgres:
