@@ -1,7 +1,10 @@
 """Stopping a run inside one long iteration: the batch is scored in chunks (issue 27).
 
 A study of population 10,000 on a 2 s horizon at Ts = 1e-5 makes one batch of ~20 s of one
-core; cancel, graceful stop and lease loss must take effect within about a second of it.
+core; cancel, graceful stop and lease loss must take effect within about a second of it. The
+tests judge "about a second" against this machine's own time for one chunk (measured first), so
+a loaded machine makes them slower, not wrong: a stop must land within the chunk being scored
+and the next one, never at the end of the batch (the 2-s target is `bench/stop_latency.py`'s).
 """
 
 from __future__ import annotations
@@ -44,11 +47,26 @@ def stored_run(queue: JobQueue, study_id: int) -> Run:
         return session.execute(select(Run).where(Run.study_id == study_id)).scalar_one()
 
 
+def chunk_seconds() -> float:
+    """This machine's time, now, to score one chunk of the long problem on one thread."""
+    problem = Problem.from_dict(LONG_PROBLEM)
+    X = np.tile(problem.bounds_array.mean(axis=1), (chunk_candidates(problem, threads=1), 1))
+    start = time.monotonic()
+    problem.batch_objective(X)
+    return time.monotonic() - start
+
+
+def within_two_chunks(to_stop: float, chunk: float) -> bool:
+    """A stop that landed inside the chunk being scored or the next (plus 0.5 s of bookkeeping)."""
+    return to_stop < 2.0 * chunk + 0.5
+
+
 def run_and_stop(
     queue: JobQueue, stop: Callable[[Worker, int], None], study_id: int
 ) -> tuple[float, float]:
-    """Process the study's run; call ``stop`` 1 s into it; (seconds to stop, seconds in all)."""
+    """Process the study's run; call ``stop`` 1 s into it; (seconds to stop, one chunk's time)."""
     warm_up()
+    chunk = chunk_seconds()
     worker = Worker(queue, owner="w1")
     lease = queue.claim("w1")
     assert lease is not None
@@ -66,21 +84,26 @@ def run_and_stop(
     end = time.monotonic()
     timer.join()
     assert stopped_at, "the run ended before it was stopped"
-    return end - stopped_at[0], end - start
+    assert end - start < 10 * chunk, "the run scored its whole batch"
+    return end - stopped_at[0], chunk
 
 
 def test_cancel_stops_a_run_inside_one_long_batch(queue: JobQueue) -> None:
     study_id = queue.enqueue(long_study()).study_id
-    to_stop, _ = run_and_stop(queue, lambda _w, sid: queue.cancel(sid), study_id)
-    assert to_stop < 2.0, f"the run went on {to_stop:.1f} s after its study was cancelled"
+    to_stop, chunk = run_and_stop(queue, lambda _w, sid: queue.cancel(sid), study_id)
+    assert within_two_chunks(to_stop, chunk), (
+        f"the run went on {to_stop:.1f} s after its study was cancelled (a chunk: {chunk:.2f} s)"
+    )
     run = stored_run(queue, study_id)
     assert run.status == "cancelled" and run.J is None
 
 
 def test_graceful_stop_releases_a_run_inside_one_long_batch(queue: JobQueue) -> None:
     study_id = queue.enqueue(long_study()).study_id
-    to_stop, _ = run_and_stop(queue, lambda worker, _sid: worker.request_stop(), study_id)
-    assert to_stop < 2.0, f"the run went on {to_stop:.1f} s after the stop request"
+    to_stop, chunk = run_and_stop(queue, lambda worker, _sid: worker.request_stop(), study_id)
+    assert within_two_chunks(to_stop, chunk), (
+        f"the run went on {to_stop:.1f} s after the stop request (a chunk: {chunk:.2f} s)"
+    )
     run = stored_run(queue, study_id)
     assert run.status == "queued" and run.attempts == 0 and run.J is None
 
@@ -100,8 +123,10 @@ def test_lost_lease_stops_a_run_inside_one_long_batch(queue: JobQueue) -> None:
         return lease
 
     queue.claim = claim  # type: ignore[method-assign]
-    to_stop, _ = run_and_stop(queue, take_over, study_id)
-    assert to_stop < 2.0, f"the run went on {to_stop:.1f} s after its lease was lost"
+    to_stop, chunk = run_and_stop(queue, take_over, study_id)
+    assert within_two_chunks(to_stop, chunk), (
+        f"the run went on {to_stop:.1f} s after its lease was lost (a chunk: {chunk:.2f} s)"
+    )
     assert stored_run(queue, study_id).J is None
 
 
