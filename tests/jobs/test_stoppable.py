@@ -1,17 +1,18 @@
 """Stopping a run inside one long iteration: the batch is scored in chunks (issue 27).
 
-A study of population 10,000 on a 2 s horizon at Ts = 1e-5 makes one batch of ~20 s of one
-core; cancel, graceful stop and lease loss must take effect within about a second of it. The
-tests judge "about a second" against this machine's own time for one chunk (measured first), so
-a loaded machine makes them slower, not wrong: a stop must land within the chunk being scored
-and the next one, never at the end of the batch (the 2-s target is `bench/stop_latency.py`'s).
+A study of population 10,000 on a 2 s horizon at Ts = 1e-5 makes one batch of ~10 s of one
+core; cancel, graceful stop and lease loss must take effect at the next chunk (328 candidates,
+≈0.35 s of one core), not at the end of the batch. The tests count the chunks the engine starts
+after the stop (a stop lands within the chunk being scored: none, or one if it came between a
+check and its chunk), so a loaded machine makes them slower, never wrong; the 2-s target is
+``bench/stop_latency.py``'s.
 """
 
 from __future__ import annotations
 
 import threading
-import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -47,86 +48,91 @@ def stored_run(queue: JobQueue, study_id: int) -> Run:
         return session.execute(select(Run).where(Run.study_id == study_id)).scalar_one()
 
 
-def chunk_seconds() -> float:
-    """This machine's time, now, to score one chunk of the long problem on one thread."""
-    problem = Problem.from_dict(LONG_PROBLEM)
-    X = np.tile(problem.bounds_array.mean(axis=1), (chunk_candidates(problem, threads=1), 1))
-    start = time.monotonic()
-    problem.batch_objective(X)
-    return time.monotonic() - start
+@dataclass
+class Stopped:
+    """What happened around a stop: chunks scored before and after it, candidates scored."""
 
-
-def within_two_chunks(to_stop: float, chunk: float) -> bool:
-    """A stop that landed inside the chunk being scored or the next (plus 0.5 s of bookkeeping)."""
-    return to_stop < 2.0 * chunk + 0.5
+    chunks_before: int
+    chunks_after: int
+    scored: int
 
 
 def run_and_stop(
-    queue: JobQueue, stop: Callable[[Worker, int], None], study_id: int
-) -> tuple[float, float]:
-    """Process the study's run; call ``stop`` 1 s into it; (seconds to stop, one chunk's time)."""
+    queue: JobQueue,
+    stop: Callable[[Worker, int], None],
+    study_id: int,
+    monkeypatch: pytest.MonkeyPatch,
+) -> Stopped:
+    """Process the study's run; call ``stop`` once the third chunk starts.
+
+    Counts the chunks the engine started after ``stop`` returned: the worker asks before
+    every chunk, so none should (one at most, if the stop landed between its check and its
+    start). No wall-clock limit: the machine may be shared; the timing target is measured by
+    ``bench/stop_latency.py``.
+    """
     warm_up()
-    chunk = chunk_seconds()
     worker = Worker(queue, owner="w1")
     lease = queue.claim("w1")
     assert lease is not None
-    stopped_at: list[float] = []
+    chunks: list[tuple[int, bool]] = []  # (candidates, started after the stop)
+    stopped = threading.Event()
+    original = Problem.batch_objective
 
-    def later() -> None:
-        time.sleep(1.0)
-        stopped_at.append(time.monotonic())
-        stop(worker, study_id)
+    def counting(self: Problem, X: np.ndarray, *, threads: int = 1) -> np.ndarray:
+        chunks.append((X.shape[0], stopped.is_set()))
+        if len(chunks) == 3:
+            stop(worker, study_id)
+            stopped.set()
+        return original(self, X, threads=threads)
 
-    timer = threading.Thread(target=later)
-    start = time.monotonic()
-    timer.start()
+    monkeypatch.setattr(Problem, "batch_objective", counting)
     worker.process(lease)
-    end = time.monotonic()
-    timer.join()
-    assert stopped_at, "the run ended before it was stopped"
-    assert end - start < 10 * chunk, "the run scored its whole batch"
-    return end - stopped_at[0], chunk
+    assert stopped.is_set(), "the run ended before it was stopped"
+    after = sum(1 for _, late in chunks if late)
+    return Stopped(len(chunks) - after, after, sum(n for n, _ in chunks))
 
 
-def test_cancel_stops_a_run_inside_one_long_batch(queue: JobQueue) -> None:
+def assert_stopped_inside_the_batch(stopped: Stopped) -> None:
+    assert stopped.chunks_before == 3
+    assert stopped.chunks_after <= 1, f"{stopped.chunks_after} chunks scored after the stop"
+    assert stopped.scored < 10_000 / 2  # 328 per chunk: nowhere near the whole batch
+
+
+def test_cancel_stops_a_run_inside_one_long_batch(
+    queue: JobQueue, monkeypatch: pytest.MonkeyPatch
+) -> None:
     study_id = queue.enqueue(long_study()).study_id
-    to_stop, chunk = run_and_stop(queue, lambda _w, sid: queue.cancel(sid), study_id)
-    assert within_two_chunks(to_stop, chunk), (
-        f"the run went on {to_stop:.1f} s after its study was cancelled (a chunk: {chunk:.2f} s)"
-    )
+    stopped = run_and_stop(queue, lambda _w, sid: queue.cancel(sid), study_id, monkeypatch)
+    assert_stopped_inside_the_batch(stopped)
     run = stored_run(queue, study_id)
     assert run.status == "cancelled" and run.J is None
 
 
-def test_graceful_stop_releases_a_run_inside_one_long_batch(queue: JobQueue) -> None:
+def test_graceful_stop_releases_a_run_inside_one_long_batch(
+    queue: JobQueue, monkeypatch: pytest.MonkeyPatch
+) -> None:
     study_id = queue.enqueue(long_study()).study_id
-    to_stop, chunk = run_and_stop(queue, lambda worker, _sid: worker.request_stop(), study_id)
-    assert within_two_chunks(to_stop, chunk), (
-        f"the run went on {to_stop:.1f} s after the stop request (a chunk: {chunk:.2f} s)"
-    )
+    stopped = run_and_stop(queue, lambda worker, _sid: worker.request_stop(), study_id, monkeypatch)
+    assert_stopped_inside_the_batch(stopped)
     run = stored_run(queue, study_id)
     assert run.status == "queued" and run.attempts == 0 and run.J is None
 
 
-def test_lost_lease_stops_a_run_inside_one_long_batch(queue: JobQueue) -> None:
+def test_lost_lease_stops_a_run_inside_one_long_batch(
+    queue: JobQueue, monkeypatch: pytest.MonkeyPatch
+) -> None:
     study_id = queue.enqueue(long_study()).study_id
-
-    def take_over(_worker: Worker, _sid: int) -> None:
-        queue.release(lease_of_w1[0])  # another party ended the lease (as a sweep would)
-
-    lease_of_w1: list[Any] = []
+    leases: list[Any] = []
     original_claim = queue.claim
 
     def claim(owner: str, study_ids: Any = None) -> Any:
-        lease = original_claim(owner, study_ids)
-        lease_of_w1.append(lease)
-        return lease
+        leases.append(original_claim(owner, study_ids))
+        return leases[-1]
 
-    queue.claim = claim  # type: ignore[method-assign]
-    to_stop, chunk = run_and_stop(queue, take_over, study_id)
-    assert within_two_chunks(to_stop, chunk), (
-        f"the run went on {to_stop:.1f} s after its lease was lost (a chunk: {chunk:.2f} s)"
-    )
+    monkeypatch.setattr(queue, "claim", claim)
+    # another party ends the lease (as a sweep would after an expiry)
+    stopped = run_and_stop(queue, lambda _w, _sid: queue.release(leases[0]), study_id, monkeypatch)
+    assert_stopped_inside_the_batch(stopped)
     assert stored_run(queue, study_id).J is None
 
 
