@@ -1,4 +1,5 @@
-"""``drivetune export``: the tuned controller as JSON, C99 or Python, optionally verified.
+"""``drivetune export``: the tuned controller as JSON, C99, Python or an FMI 2.0 FMU, optionally
+verified.
 
 The gains come from the command line (``--structure S --gains …``, on the structure's default
 problem) or from a stored run (``--study ID [--run N] [--db URL]``, on its study's problem; the
@@ -16,7 +17,8 @@ from pathlib import Path
 from drivetune.cli import CliError
 from drivetune.cli.arguments import integer_in
 from drivetune.cli.engine_cmds import parse_gains
-from drivetune.export import FORMATS, REALS, ControllerDescription, render
+from drivetune.export import FMU_FILE, FORMATS, REALS, ControllerDescription, render
+from drivetune.export.archive import zip_files
 
 #: The noise of the second verification scenario (σ on the measured ω1, p.u.; seed 0).
 VERIFY_NOISE = 0.002
@@ -90,9 +92,13 @@ def _cmd_export(args: argparse.Namespace) -> int:
     out = Path(args.out)
     try:
         out.mkdir(parents=True, exist_ok=True)
-        for name, text in files.items():
-            (out / name).write_text(text)
-            print(out / name)
+        if args.format == "fmu":  # one archive: modelDescription.xml and sources/
+            (out / FMU_FILE).write_bytes(zip_files(files))
+            print(out / FMU_FILE)
+        else:
+            for name, text in files.items():
+                (out / name).write_text(text)
+                print(out / name)
     except OSError as exc:
         raise CliError(f"--out: cannot write to {out}: {exc.strerror}") from None
     if not args.verify:
@@ -105,6 +111,8 @@ def _verify(description: ControllerDescription, args: argparse.Namespace) -> int
 
     if args.format == "c":
         implementations = (("c", args.real),)
+    elif args.format == "fmu":  # its sources built by fmpy, stepped as an FMI master would
+        implementations = (("fmu", "double"),)
     else:  # the JSON's numbers are the Python reference's literals
         implementations = (("python", "double"),)
     passed = True
@@ -124,7 +132,7 @@ def _verify(description: ControllerDescription, args: argparse.Namespace) -> int
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Attach ``export``."""
     p = subparsers.add_parser(
-        "export", help="the tuned controller and observer as JSON, C99 or Python"
+        "export", help="the tuned controller and observer as JSON, C99, Python or an FMU"
     )
     p.add_argument("--structure", type=int, choices=(1, 2, 3), help="with --gains")
     p.add_argument("--gains", help="e.g. kp=30,ki=155.1082,k1=0.1748,k4=0.00057")
@@ -164,6 +172,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--verify",
         action="store_true",
         help="run the export in closed loop and compare it with the engine (c: the compiled "
-        "C at --float; json, python: the Python reference of the same coefficients)",
+        "C at --float; fmu: its sources built by fmpy and co-simulated; json, python: the "
+        "Python reference of the same coefficients)",
     )
     p.set_defaults(handler=_cmd_export)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Literal
 
+from drivetune.export.archive import zip_files
 from drivetune.export.description import (
     CITATION,
     ControllerDescription,
@@ -20,18 +21,22 @@ from drivetune.export.description import (
 from drivetune.export.errors import ExportError
 from drivetune.export.numbers import REALS, Real, check_real
 from drivetune.export.render_c import render_c
+from drivetune.export.render_fmu import FMU_SUFFIX, MODEL_IDENTIFIER, render_fmu
 from drivetune.export.render_json import controller_document, render_json
 from drivetune.export.render_python import render_python
 
-Format = Literal["json", "c", "python"]
-FORMATS: tuple[Format, ...] = ("json", "c", "python")
+Format = Literal["json", "c", "python", "fmu"]
+FORMATS: tuple[Format, ...] = ("json", "c", "python", "fmu")
+#: The file name of an FMU export (the FMU's model identifier).
+FMU_FILE = MODEL_IDENTIFIER + FMU_SUFFIX
 
 
 def render(description: ControllerDescription, fmt: str, real: str = "double") -> dict[str, str]:
-    """The files of one export format by name (``c``: a header and a source).
+    """The files of one export format by name (``c``: a header and a source; ``fmu``: the
+    FMU's files by archive path, packed by :func:`fmu_archive`).
 
-    ``real`` (``"float"`` or ``"double"``) is the C arithmetic; the JSON and Python renderings
-    always carry the exact doubles.
+    ``real`` (``"float"`` or ``"double"``) is the C arithmetic; the JSON, Python and FMU
+    renderings always carry the exact doubles.
     """
     check_real(real)
     if fmt == "json":
@@ -40,11 +45,22 @@ def render(description: ControllerDescription, fmt: str, real: str = "double") -
         return render_c(description, real)
     if fmt == "python":
         return render_python(description)
+    if fmt == "fmu":
+        if real != "double":
+            raise ExportError("float: the FMU computes in double (fmi2Real) only")
+        return render_fmu(description)
     raise ExportError(f"format: must be one of {', '.join(FORMATS)}, got {fmt!r}")
+
+
+def fmu_archive(description: ControllerDescription) -> bytes:
+    """The FMI 2.0 co-simulation FMU (a zip: ``modelDescription.xml``, ``sources/``) as bytes;
+    the same controller gives the same bytes."""
+    return zip_files(render_fmu(description))
 
 
 __all__ = [
     "CITATION",
+    "FMU_FILE",
     "FORMATS",
     "REALS",
     "ControllerDescription",
@@ -55,5 +71,6 @@ __all__ = [
     "StateVariable",
     "controller_document",
     "describe_controller",
+    "fmu_archive",
     "render",
 ]

@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 import textwrap
 
-from drivetune.export.description import ControllerDescription
+from drivetune.export.description import PI_DISCRETISATION_TEXT, ControllerDescription
 
 STRUCTURE_NAMES = {
     1: "Structure 1: PI with feedback from the torsional torque's first and second derivatives "
@@ -27,6 +27,12 @@ DISCRETISATIONS = {"zoh": "exactly (ZOH)", "euler": "by forward Euler"}
 
 def _number(value: float) -> str:
     return repr(float(value))
+
+
+def integral_time_text(d: ControllerDescription) -> str:
+    """``Tn = kp/ki`` in seconds as text, or why there is none (``ki = 0``)."""
+    tn = d.integral_time
+    return "none (ki = 0: no integral action)" if tn is None else f"{_number(tn)} s"
 
 
 def provenance_lines(description: ControllerDescription, real: str) -> list[str]:
@@ -52,6 +58,9 @@ def provenance_lines(description: ControllerDescription, real: str) -> list[str]
         f"  gains: {gains}",
         f"  F(s): {feedback}",
         f"  sample time Ts = {_number(d.Ts)} s (tuned at {_number(d.tuned_Ts)} s)",
+        f"  integral time Tn = kp/ki = {integral_time_text(d)}",
+        f"  discretisation: PI {PI_DISCRETISATION_TEXT}; observer "
+        f"{DISCRETISATIONS[d.observer.discretisation]}",
         f"  observer: 4th-order integral disturbance observer, xi_o = {_number(d.observer.xi)}, "
         f"omega_o = {_number(d.observer.omega)} 1/s, T1 = {_number(d.observer.T1)} s, "
         f"discretised {DISCRETISATIONS[d.observer.discretisation]}",

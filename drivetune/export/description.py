@@ -47,6 +47,15 @@ CITATION = (
 #: A transport delay longer than this many samples is refused (the ring buffer is static RAM).
 MAX_DELAY_STEPS = 1_000_000
 
+#: How the PI is discretised (MODEL.md section 4, the engine's kernel): the velocity form
+#: ``me(k) = me(k-1) + Ts*ki*e(k) - kp*(y(k) - y(k-1))``, i.e. the integrator by backward Euler
+#: (``1/s -> Ts*z/(z - 1)``) and the proportional path exactly.
+PI_DISCRETISATION = "backward_euler_velocity_form"
+PI_DISCRETISATION_TEXT = (
+    "velocity form, integrator by backward Euler: me(k) = clamp(me(k-1) + Ts*ki*e(k) "
+    "- kp*(y(k) - y(k-1)))"
+)
+
 
 @dataclass(frozen=True)
 class StateVariable:
@@ -136,6 +145,12 @@ class ControllerDescription:
         from drivetune.engine.problem import Problem
 
         return Problem.from_dict(json.loads(self.problem_json))
+
+    @property
+    def integral_time(self) -> float | None:
+        """The PI's integral time ``Tn = kp/ki`` in s (``None`` when ``ki = 0``: no integral
+        action), the form industrial drives take a PI in."""
+        return None if self.ki == 0.0 else self.kp / self.ki
 
     @property
     def delay_length(self) -> int:

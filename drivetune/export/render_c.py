@@ -10,7 +10,7 @@ fixed-size ring buffer inside it).
 from __future__ import annotations
 
 from drivetune.export.comments import OBSERVER_OPERANDS, titled_lines
-from drivetune.export.description import ControllerDescription
+from drivetune.export.description import PI_DISCRETISATION, ControllerDescription
 from drivetune.export.numbers import Real, c_literal, check_real
 
 HEADER = "drivetune_ctrl.h"
@@ -36,6 +36,15 @@ def render_header(d: ControllerDescription, real: Real) -> str:
         f"#define DRIVETUNE_CTRL_TS {c_literal(d.Ts, 'double')} /* sample time, s */",
         f"#define DRIVETUNE_CTRL_TORQUE_LIMIT {c_literal(d.torque_limit, 'double')} /* p.u. */",
     ]
+    if d.integral_time is not None:
+        macros.append(
+            f"#define DRIVETUNE_CTRL_TN {c_literal(d.integral_time, 'double')} /* integral time "
+            "Tn = kp/ki, s */"
+        )
+    macros.append(
+        f'#define DRIVETUNE_CTRL_PI_DISCRETISATION "{PI_DISCRETISATION}" /* velocity form */'
+    )
+    macros.append(f'#define DRIVETUNE_CTRL_OBSERVER_DISCRETISATION "{d.observer.discretisation}"')
     if d.feedback == "lag":
         fields.append("    drivetune_real lag;         /* z: Structure 3's lag of dms, p.u./s */")
     if d.feedback == "transport":

@@ -9,13 +9,17 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from drivetune.export.description import ControllerDescription
+from drivetune.export.description import (
+    PI_DISCRETISATION,
+    PI_DISCRETISATION_TEXT,
+    ControllerDescription,
+)
 
 DOCUMENT = "drivetune_ctrl.json"
 FORMAT_VERSION = 1
 
 
-def _q(value: float | int, unit: str, meaning: str = "") -> dict[str, Any]:
+def _q(value: float | int | None, unit: str, meaning: str = "") -> dict[str, Any]:
     out: dict[str, Any] = {"value": value, "unit": unit}
     if meaning:
         out["meaning"] = meaning
@@ -58,6 +62,16 @@ def controller_document(d: ControllerDescription) -> dict[str, Any]:
         "gains": {name: _q(value, *GAIN_UNITS[name]) for name, value in d.gains},
         "sample_time": _q(d.Ts, "s", "the rate every coefficient is derived for"),
         "tuned_sample_time": _q(d.tuned_Ts, "s", "the problem's sample time"),
+        "integral_time": _q(
+            d.integral_time,
+            "s",
+            "Tn = kp/ki (null when ki = 0: no integral action)",
+        ),
+        "discretisation": {
+            "pi": PI_DISCRETISATION,
+            "pi_meaning": PI_DISCRETISATION_TEXT,
+            "observer": o.discretisation,
+        },
         "controller": controller,
         "observer": {
             "kind": "fourth-order integral disturbance observer (eqs. 17-22)",

@@ -8,7 +8,7 @@ contract a multiply-add), so it is also the double C build's oracle.
 from __future__ import annotations
 
 from drivetune.export.comments import OBSERVER_OPERANDS, titled_lines
-from drivetune.export.description import ControllerDescription
+from drivetune.export.description import PI_DISCRETISATION, ControllerDescription
 
 MODULE = "drivetune_ctrl.py"
 
@@ -27,6 +27,9 @@ def render_python(d: ControllerDescription) -> dict[str, str]:
         f"K1 = {d.k1!r}  # p.u./p.u.",
     ]
     consts.append(f"K4 = {d.k4!r}  # s" if d.structure == 1 else f"K7 = {d.k7!r}  # s")
+    consts.append(f"TN = {d.integral_time!r}  # s, integral time kp/ki (None: ki = 0)")
+    consts.append(f"PI_DISCRETISATION = {PI_DISCRETISATION!r}")
+    consts.append(f"OBSERVER_DISCRETISATION = {d.observer.discretisation!r}")
     slots = ["observer", "torque", "y_prev"]
     init = [
         "        self.observer = [0.0, 0.0, 0.0, 0.0]  # w1_hat, ms_hat, dms_hat, ddms_hat",

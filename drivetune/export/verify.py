@@ -24,6 +24,7 @@ import subprocess
 import tempfile
 import types
 from collections.abc import Callable, Sequence
+from contextlib import ExitStack
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -230,6 +231,28 @@ class CController:
         return float(self.library.drivetune_ctrl_step(state, w1_measured, w_ref))
 
 
+def _fmu_implementation(
+    d: ControllerDescription, real: Real, workdir: Path, cleanup: ExitStack
+) -> tuple[Callable[[], Any], Step]:
+    """The FMU export built by fmpy from its sources and stepped as a co-simulation master."""
+    from drivetune.export.archive import zip_files
+    from drivetune.export.fmi import FmuController, FmuError, build_binary
+    from drivetune.export.render_fmu import render_fmu
+
+    if real != "double":
+        raise ExportError("the FMU export computes in double only")
+    build = workdir / "fmu"
+    build.mkdir(exist_ok=True)
+    archive = build / "drivetune_ctrl.fmu"
+    archive.write_bytes(zip_files(render_fmu(d)))
+    try:
+        controller = FmuController(build_binary(archive, build), d.Ts)
+    except FmuError as exc:
+        raise VerificationError(str(exc)) from None
+    cleanup.callback(controller.close)
+    return controller.new_state, controller.step
+
+
 def load_python(source: str) -> types.ModuleType:
     """Execute the generated Python export as a fresh module."""
     module = types.ModuleType("drivetune_ctrl")
@@ -265,7 +288,8 @@ def verify(
     d : ControllerDescription
         The controller to verify.
     implementations : sequence of (kind, real)
-        ``("c", "double")``, ``("c", "float")``, ``("python", "double")``.
+        ``("c", "double")``, ``("c", "float")``, ``("python", "double")``, ``("fmu",
+        "double")`` (the FMU's sources compiled by fmpy, stepped as an FMI master would).
     noise_sigma, noise_seed : float, int
         Gaussian measurement noise on ω1 (p.u.), drawn by the engine from ``noise_seed``.
     cc : str
@@ -298,9 +322,12 @@ def verify(
     }
     wref, load, noise = scenario_signals(scenario, len(scales))
     agreements: list[Agreement] = []
-    with tempfile.TemporaryDirectory(prefix="drivetune-verify-") as tmp:
+    with (
+        tempfile.TemporaryDirectory(prefix="drivetune-verify-") as tmp,
+        ExitStack() as cleanup,
+    ):
         for kind, real in implementations:
-            new_state, step = _implementation(d, kind, real, Path(tmp), cc, flags)
+            new_state, step = _implementation(d, kind, real, Path(tmp), cc, flags, cleanup)
             for lane, scale in enumerate(scales):
                 phi, gam = plant_step_matrices(d, scale)
                 got = closed_loop(step, new_state(), phi, gam, wref, load, noise[lane])
@@ -335,14 +362,17 @@ def _implementation(
     workdir: Path,
     cc: str,
     flags: Sequence[str],
+    cleanup: ExitStack,
 ) -> tuple[Callable[[], Any], Step]:
     if kind == "python":
         if real != "double":
             raise ExportError("the Python export computes in double only")
         module = load_python(render_python(d)[MODULE])
         return module.init, module.step
+    if kind == "fmu":
+        return _fmu_implementation(d, real, workdir, cleanup)
     if kind != "c":
-        raise ExportError(f"implementation: must be 'c' or 'python', got {kind!r}")
+        raise ExportError(f"implementation: must be 'c', 'python' or 'fmu', got {kind!r}")
     build = workdir / real
     build.mkdir(exist_ok=True)
     controller = CController(

@@ -117,3 +117,27 @@ def test_a_stored_unstable_run_exports_with_the_warning(client: TestClient, db_u
     assert response.status_code == 200, response.text
     doc = response.json()
     assert doc["stable"] is False and doc["warning"] == UNSTABLE_WARNING
+
+
+def test_fmu_controller(client: TestClient, db_url: str, tmp_path) -> None:
+    from drivetune.export.fmi import validate
+
+    study_id, runs = _study_with_runs(client, db_url, structure=3)
+    url = f"{API}/studies/{study_id}/runs/{runs[0]['id']}/controller"
+    response = client.get(url, params={"format": "fmu"})
+    assert response.status_code == 200
+    assert response.headers["content-type"] == "application/octet-stream"
+    assert (
+        f"drivetune-study-{study_id}-run-1-drivetune_ctrl.fmu"
+        in (response.headers["content-disposition"])
+    )
+    path = tmp_path / "ctrl.fmu"
+    path.write_bytes(response.content)
+    assert validate(path) == []
+    with zipfile.ZipFile(io.BytesIO(response.content)) as archive:
+        description = archive.read("modelDescription.xml").decode()
+    gains = runs[0]["gains"]
+    assert f'<Real unit="1" start="{gains["kp"]!r}"/>' in description
+    assert client.get(url, params={"format": "fmu"}).content == response.content
+    refused = client.get(url, params={"format": "fmu", "float": "float"})
+    assert refused.status_code == 422 and refused.headers["content-type"] == PROBLEM_JSON

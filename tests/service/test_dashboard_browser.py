@@ -304,6 +304,14 @@ def test_run_view_exports_the_chosen_runs_controller(page: WatchedPage, server: 
     with page.page.expect_download() as download:
         link.click()
     assert download.value.suggested_filename == "drivetune_ctrl.json"
+    page.page.locator("#controller-format").select_option("fmu")
+    assert link.get_attribute("href").endswith("format=fmu")
+    with page.page.expect_download() as download:
+        link.click()
+    assert (
+        download.value.suggested_filename
+        == f"drivetune-study-{study_id}-run-{chosen + 1}-drivetune_ctrl.fmu"
+    )
     page.page.locator("#export-controller").scroll_into_view_if_needed()
     page.screenshot("run-export")
     page.assert_clean()

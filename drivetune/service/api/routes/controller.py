@@ -1,23 +1,23 @@
-"""``/studies/{id}/runs/{run_id}/controller``: a run's tuned controller as JSON, C99 or Python.
+"""``/studies/{id}/runs/{run_id}/controller``: a run's controller as JSON, C99, Python or an FMU.
 
 ``format=c`` answers with a zip of ``drivetune_ctrl.h`` and ``drivetune_ctrl.c`` (fixed
 timestamps: the same request gives the same bytes), or with one of them as text when
 ``file=header`` or ``file=source`` is given. ``float`` picks the C arithmetic (only with
-``format=c``). Errors are problem+json: 404 for an unknown study or a run of another study,
+``format=c``). ``format=fmu`` answers with the FMI 2.0 co-simulation FMU (its sources, built by
+the importing tool). Errors are problem+json: 404 for an unknown study or a run of another study,
 409 for a run without gains yet, 422 for a bad parameter.
 """
 
 from __future__ import annotations
 
-import io
-import zipfile
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, Query
 from fastapi.responses import Response
 
 from drivetune.engine.parameters import FIELD_RANGES
-from drivetune.export import render
+from drivetune.export import FMU_FILE, render
+from drivetune.export.archive import zip_files
 from drivetune.export.render_c import HEADER, SOURCE
 from drivetune.service.api.deps import SessionDep
 from drivetune.service.api.errors import ApiProblem
@@ -32,19 +32,8 @@ MEDIA_TYPES = {
     "python": "text/x-python; charset=utf-8",
     "c": "text/x-c; charset=utf-8",
     "zip": "application/zip",
+    "fmu": "application/octet-stream",
 }
-_ZIP_TIME = (1980, 1, 1, 0, 0, 0)
-
-
-def _zip(files: dict[str, str]) -> bytes:
-    buffer = io.BytesIO()
-    with zipfile.ZipFile(buffer, "w", compression=zipfile.ZIP_DEFLATED) as archive:
-        for name, text in files.items():
-            info = zipfile.ZipInfo(name, date_time=_ZIP_TIME)
-            info.external_attr = 0o644 << 16
-            info.compress_type = zipfile.ZIP_DEFLATED
-            archive.writestr(info, text)
-    return buffer.getvalue()
 
 
 @router.get(
@@ -55,12 +44,14 @@ def _zip(files: dict[str, str]) -> bytes:
         200: {
             "description": "The discrete controller and observer of the run's gains: JSON "
             "(every coefficient with its unit, the state, the order of operations, the problem), "
-            "C99 (a zip of header and source, or one of them with `file`) or Python.",
+            "C99 (a zip of header and source, or one of them with `file`), Python, or an FMI 2.0 "
+            "co-simulation FMU with source code (`format=fmu`).",
             "content": {
                 "application/json": {},
                 "application/zip": {"schema": {"type": "string", "format": "binary"}},
                 "text/x-c": {"schema": {"type": "string"}},
                 "text/x-python": {"schema": {"type": "string"}},
+                "application/octet-stream": {"schema": {"type": "string", "format": "binary"}},
             },
         },
         **problem_responses(404, 409, 422),
@@ -71,7 +62,7 @@ def export_controller(
     run_id: RunId,
     session: SessionDep,
     format: Annotated[
-        Literal["json", "c", "python"], Query(description="json, c or python")
+        Literal["json", "c", "python", "fmu"], Query(description="json, c, python or fmu")
     ] = "json",
     real: Annotated[
         Literal["float", "double"] | None,
@@ -108,9 +99,15 @@ def export_controller(
         raise ApiProblem(409, str(exc), kind="run-not-finished") from None
     files = render(description, format, real or "double")
     stem = f"drivetune-study-{study_id}-run-{run.index + 1}"
+    if format == "fmu":
+        return Response(
+            zip_files(files),
+            media_type=MEDIA_TYPES["fmu"],
+            headers={"Content-Disposition": f'attachment; filename="{stem}-{FMU_FILE}"'},
+        )
     if format == "c" and file is None:
         return Response(
-            _zip(files),
+            zip_files(files),
             media_type=MEDIA_TYPES["zip"],
             headers={"Content-Disposition": f'attachment; filename="{stem}-c.zip"'},
         )

@@ -30,6 +30,7 @@ const CONTROLLER_FORMATS = [
   ["c:float", "C99, float (zip)"],
   ["json", "JSON"],
   ["python", "Python"],
+  ["fmu", "FMU (FMI 2.0 co-simulation, sources)"],
 ];
 
 /** The download link of a run's controller (GET /studies/{id}/runs/{run_id}/controller). */
