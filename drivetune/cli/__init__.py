@@ -34,6 +34,7 @@ COMMANDS: dict[str, str] = {
     "tune": "jobs_cmds",
     "bench": "bench_cmds",
     "export": "export_cmds",
+    "check-optimizer": "optimizer_cmds",
     "reproduce": "reproduce_cmds",
 }
 

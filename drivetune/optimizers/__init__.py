@@ -12,7 +12,9 @@ through one per-iteration callback that can stop it::
                       rng=np.random.default_rng(1), config={"population": 20})
 
 :data:`REGISTRY` lists the optimisers with their description, citation and configuration
-schema. numpy, scipy and the ``cmaes`` package only.
+schema: the built-ins and the plugins of the entry-point group ``drivetune.optimizers``
+(:mod:`drivetune.optimizers.plugins`, the :class:`Optimizer` protocol). numpy, scipy and the
+``cmaes`` package only.
 """
 
 from __future__ import annotations
@@ -20,16 +22,21 @@ from __future__ import annotations
 from drivetune.optimizers.config import MAX_POPULATION, OptimizerConfig
 from drivetune.optimizers.driver import Budget, OptimizationResult, Progress
 from drivetune.optimizers.errors import OptimizerError
+from drivetune.optimizers.plugins import ENTRY_POINT_GROUP, Optimizer
 from drivetune.optimizers.registry import (
     REGISTRY,
     RegisteredOptimizer,
     get_optimizer,
+    load_plugins,
     minimize,
     parse_config_overrides,
 )
 
 __all__ = [
     "MAX_POPULATION",
+    "ENTRY_POINT_GROUP",
+    "Optimizer",
+    "load_plugins",
     "Budget",
     "Progress",
     "OptimizationResult",

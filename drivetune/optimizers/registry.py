@@ -1,9 +1,11 @@
-"""The explicit registry of optimisers and the one entry point, :func:`minimize`."""
+"""The registry of optimisers — the built-ins, then the plugins of the ``drivetune.optimizers``
+entry-point group (:mod:`.plugins`) — and the one entry point, :func:`minimize`."""
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+import threading
+from collections.abc import Iterator, Mapping
 from typing import Any
 
 import numpy as np
@@ -20,8 +22,17 @@ from drivetune.optimizers.driver import (
     Search,
 )
 from drivetune.optimizers.errors import OptimizerError
+from drivetune.optimizers.plugins import Optimizer, discover
 
-__all__ = ["RegisteredOptimizer", "REGISTRY", "get_optimizer", "minimize", "parse_config_overrides"]
+__all__ = [
+    "BUILTINS",
+    "RegisteredOptimizer",
+    "REGISTRY",
+    "get_optimizer",
+    "load_plugins",
+    "minimize",
+    "parse_config_overrides",
+]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -42,6 +53,8 @@ class RegisteredOptimizer:
         Its frozen ``Config`` dataclass.
     search : Search
         The algorithm's update loop, run inside the shared driver by :meth:`run`.
+    origin : str
+        ``"built-in"``, or the entry point a plugin came from (``module:attribute``).
     """
 
     name: str
@@ -49,6 +62,7 @@ class RegisteredOptimizer:
     citation: str
     config_class: type[OptimizerConfig]
     search: Search
+    origin: str = "built-in"
 
     def run(
         self,
@@ -71,13 +85,13 @@ class RegisteredOptimizer:
         return self.config_class.json_schema()
 
 
-def _spec(name: str, module: Any) -> RegisteredOptimizer:
+def _spec(name: str, module: Optimizer, origin: str = "built-in") -> RegisteredOptimizer:
     return RegisteredOptimizer(
-        name, module.DESCRIPTION, module.CITATION, module.Config, module.search
+        name, module.DESCRIPTION, module.CITATION, module.Config, module.search, origin
     )
 
 
-REGISTRY: dict[str, RegisteredOptimizer] = {
+BUILTINS: dict[str, RegisteredOptimizer] = {
     "bioa": _spec("bioa", bioa),
     "pso": _spec("pso", pso),
     "gwo": _spec("gwo", gwo),
@@ -86,7 +100,70 @@ REGISTRY: dict[str, RegisteredOptimizer] = {
     "cmaes": _spec("cmaes", cmaes),
     "auto": _spec("auto", auto),
 }
-"""Every optimiser by name; the names are the public identifiers (API, CLI, database)."""
+"""The optimisers drivetune ships, by name."""
+
+
+class _Registry(Mapping[str, RegisteredOptimizer]):
+    """The built-ins, then the plugins, discovered once on first use (or by
+    :func:`load_plugins`, which the service and the CLI call at start-up)."""
+
+    def __init__(self, builtins: Mapping[str, RegisteredOptimizer]) -> None:
+        self._builtins = dict(builtins)
+        self._entries: dict[str, RegisteredOptimizer] | None = None
+        self._problems: list[str] = []
+        self._lock = threading.Lock()
+
+    def _loaded(self) -> dict[str, RegisteredOptimizer]:
+        entries = self._entries
+        if entries is None:
+            with self._lock:
+                if self._entries is None:
+                    found = dict(self._builtins)
+
+                    def register(name: str, optimizer: Optimizer, origin: str) -> None:
+                        found[name] = _spec(name, optimizer, origin)
+
+                    self._problems = discover(self._builtins, register)
+                    self._entries = found
+                entries = self._entries
+        return entries
+
+    def reload(self) -> list[str]:
+        """Discover the plugins again (after installing one); the skipped plugins' lines."""
+        with self._lock:
+            self._entries = None
+        self._loaded()
+        return list(self._problems)
+
+    @property
+    def problems(self) -> list[str]:
+        """One line per plugin skipped at discovery (each was logged as a warning)."""
+        self._loaded()
+        return list(self._problems)
+
+    def __getitem__(self, name: str) -> RegisteredOptimizer:
+        return self._loaded()[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._loaded())
+
+    def __len__(self) -> int:
+        return len(self._loaded())
+
+
+REGISTRY = _Registry(BUILTINS)
+"""Every optimiser by name, built-in and plugin; the names are the public identifiers (API, CLI,
+database). Plugins register through the entry-point group ``drivetune.optimizers``
+(:mod:`drivetune.optimizers.plugins`)."""
+
+
+def load_plugins() -> list[str]:
+    """Discover the plugins now (idempotent); one line per plugin that was skipped.
+
+    The service and the CLI call this at start-up, so a broken or clashing plugin is reported
+    (one warning line each) when the process starts, not at the first request.
+    """
+    return REGISTRY.problems
 
 
 def get_optimizer(name: str) -> RegisteredOptimizer:

@@ -82,6 +82,21 @@ def _openapi(app: FastAPI) -> dict[str, Any]:
     return app.openapi_schema
 
 
+def _log_optimizers() -> None:
+    """Discover the optimiser plugins at start-up and log one line listing them; a broken or
+    clashing plugin has logged its own warning line and is skipped, never stopping the service."""
+    from drivetune.optimizers import REGISTRY, load_plugins
+
+    skipped = load_plugins()
+    plugins = [name for name, spec in REGISTRY.items() if spec.origin != "built-in"]
+    log.info(
+        "optimizers: %d registered, plugins: %s%s",
+        len(REGISTRY),
+        ", ".join(plugins) or "none",
+        f" ({len(skipped)} skipped)" if skipped else "",
+    )
+
+
 def create_app(
     database_url: str | None = None,
     *,
@@ -127,6 +142,7 @@ def create_app(
         anyio.to_thread.current_default_thread_limiter().total_tokens = service.api_threads
         if tune_gc:
             tune_garbage_collector()
+        _log_optimizers()
         log.info(
             "API on %s database %s; writes %s",
             engine.dialect.name,

@@ -12,7 +12,8 @@ router = APIRouter(tags=["catalog"], responses=problem_responses(500))
 
 @router.get("/optimizers", response_model=list[OptimizerInfo], summary="List optimisers")
 def list_optimizers() -> list[OptimizerInfo]:
-    """Every registered optimiser with its citation and configuration schema."""
+    """Every registered optimiser — the built-ins and the plugins of the entry-point group
+    `drivetune.optimizers` — with its citation, configuration schema and origin."""
     from drivetune.optimizers import REGISTRY
 
     return [
@@ -21,6 +22,7 @@ def list_optimizers() -> list[OptimizerInfo]:
             description=spec.description,
             citation=spec.citation,
             config_schema=spec.config_schema(),
+            origin=spec.origin,
         )
         for name, spec in REGISTRY.items()
     ]

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from pydantic import Field
+
 from drivetune.service.api.schemas.common import Schema
 
 
@@ -14,6 +16,11 @@ class OptimizerInfo(Schema):
     description: str
     citation: str
     config_schema: dict[str, Any]
+    origin: str = Field(
+        "built-in",
+        description="'built-in', or the plugin's entry point and distribution "
+        "(entry-point group drivetune.optimizers)",
+    )
 
 
 class StructureInfo(Schema):

@@ -1,0 +1,1 @@
+"""Optimiser plugins the tests install: a working example and broken ones."""
