@@ -1,13 +1,15 @@
 """Agreement of the exported controllers with the engine, per case, implementation and noise.
 
-Every case of ``tests/export/cases.py`` is exported, the C export compiled (double and float)
-and the Python export loaded, each run in closed loop with the engine's exact plant over the
+Every case of ``tests/export/cases.py`` is exported, the C export compiled (double and float),
+the Python export loaded and the FMU's sources built by fmpy (stepped as an FMI master would),
+each run in closed loop with the engine's exact plant over the
 problem's scenario at T2n and 3.6·T2n, without and with measurement noise, and compared with
 ``drivetune.engine.simulate``. Prints the largest |Δ| over ω1, ω2, me, ms and both inertias,
 and the same for one unstable loop for reference (not part of the worst case).
 
     .venv/bin/python bench/export_agreement.py          # the export's flags (-ffp-contract=off)
     .venv/bin/python bench/export_agreement.py --fma    # gcc fusing multiply-adds instead
+                                                         # (C only: no FMU column)
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import os
 import platform
 import subprocess
 import sys
+from datetime import UTC, datetime
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -25,11 +28,26 @@ from drivetune.export import describe_controller  # noqa: E402
 from drivetune.export.verify import COMPILE_FLAGS, verify  # noqa: E402
 from tests.export.cases import CASES, NOISE_SEED, NOISE_SIGMA, UNSTABLE  # noqa: E402
 
-IMPLEMENTATIONS = (("c", "double"), ("python", "double"), ("c", "float"))
+IMPLEMENTATIONS = (("c", "double"), ("python", "double"), ("fmu", "double"), ("c", "float"))
 
 
 #: ``--fma``: the same warnings, with gcc free to fuse multiply-adds on this x86-64's FMA unit.
 FMA_FLAGS = (*(f for f in COMPILE_FLAGS if f != "-ffp-contract=off"), "-mfma", "-ffp-contract=fast")
+
+
+def cpu_model() -> str:
+    """``lscpu``'s model name, family and model, and the CPU count (the machine the figures are
+    from)."""
+    fields = {}
+    for line in subprocess.run(["lscpu"], capture_output=True, text=True).stdout.splitlines():
+        key, _, value = line.partition(":")
+        fields[key.strip()] = value.strip()
+    avx512 = ", AVX-512" if "avx512f" in fields.get("Flags", "").split() else ""
+    return (
+        f"{fields.get('Model name', '?')} family {fields.get('CPU family', '?')} model "
+        f"{fields.get('Model', '?')}{avx512}, {fields.get('CPU(s)', '?')} cores under "
+        f"{fields.get('Hypervisor vendor', 'no hypervisor')}"
+    )
 
 
 def main() -> int:
@@ -37,24 +55,29 @@ def main() -> int:
     parser.add_argument("--fma", action="store_true", help="compile with -mfma -ffp-contract=fast")
     args = parser.parse_args()
     flags = FMA_FLAGS if args.fma else COMPILE_FLAGS
+    implementations = tuple(i for i in IMPLEMENTATIONS if not (args.fma and i[0] == "fmu"))
     cc = subprocess.run(["cc", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
+    commit = subprocess.run(
+        ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True
+    ).stdout.strip()
+    print(f"commit {commit}, {datetime.now(UTC):%Y-%m-%d %H:%M} UTC, {cpu_model()}")
     print(f"{platform.machine()}, {cc}, flags: {' '.join(flags)}")
     print(f"load average: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
-    header = ["case", "noise σ", *(f"{kind} {real}" for kind, real in IMPLEMENTATIONS)]
+    header = ["case", "noise σ", *(f"{kind} {real}" for kind, real in implementations)]
     rows = []
-    worst = {impl: 0.0 for impl in IMPLEMENTATIONS}
+    worst = {impl: 0.0 for impl in implementations}
     for case in (*CASES, UNSTABLE):
         description = describe_controller(case.structure, case.gains, problem=case.problem())
         for sigma in (0.0, NOISE_SIGMA):
             result = verify(
                 description,
-                implementations=IMPLEMENTATIONS,
+                implementations=implementations,
                 noise_sigma=sigma,
                 noise_seed=NOISE_SEED,
                 flags=flags,
             )
             cells = []
-            for impl in IMPLEMENTATIONS:
+            for impl in implementations:
                 value = max(
                     a.worst for a in result.agreements if (a.implementation, a.real) == impl
                 )

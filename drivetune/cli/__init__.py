@@ -35,6 +35,7 @@ COMMANDS: dict[str, str] = {
     "bench": "bench_cmds",
     "export": "export_cmds",
     "check-optimizer": "optimizer_cmds",
+    "verify": "verify_cmds",
     "reproduce": "reproduce_cmds",
 }
 

@@ -75,7 +75,8 @@ def _from_study(args: argparse.Namespace) -> ControllerDescription:
         engine.dispose()
 
 
-def _cmd_export(args: argparse.Namespace) -> int:
+def controller_from_args(args: argparse.Namespace) -> ControllerDescription:
+    """The controller the arguments of :func:`add_controller_arguments` name."""
     if (args.study is None) == (args.structure is None):
         raise CliError("give either --study ID or --structure S with --gains")
     if args.structure is not None:
@@ -87,7 +88,12 @@ def _cmd_export(args: argparse.Namespace) -> int:
     else:
         description = _from_study(args)
     if description.warning is not None:
-        sys.stderr.write(f"drivetune export: warning: {description.warning}\n")
+        sys.stderr.write(f"drivetune {args.command}: warning: {description.warning}\n")
+    return description
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    description = controller_from_args(args)
     files = render(description, args.format, args.real)
     out = Path(args.out)
     try:
@@ -129,11 +135,8 @@ def _verify(description: ControllerDescription, args: argparse.Namespace) -> int
     return 0 if passed else 1
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
-    """Attach ``export``."""
-    p = subparsers.add_parser(
-        "export", help="the tuned controller and observer as JSON, C99, Python or an FMU"
-    )
+def add_controller_arguments(p: argparse.ArgumentParser) -> None:
+    """The gains (``--structure --gains`` or ``--study [--run]``), ``--ts`` and ``--observer``."""
     p.add_argument("--structure", type=int, choices=(1, 2, 3), help="with --gains")
     p.add_argument("--gains", help="e.g. kp=30,ki=155.1082,k1=0.1748,k4=0.00057")
     p.add_argument(
@@ -151,7 +154,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="the study's run number, from 1 as in Table 1 (default: the preferred run)",
     )
     p.add_argument("--db", help="database URL (default DRIVETUNE_DATABASE_URL)")
-    p.add_argument("--format", choices=FORMATS, required=True)
     p.add_argument(
         "--ts", type=_seconds, help="the drive's sample time in s (default: the problem's)"
     )
@@ -160,6 +162,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         choices=("zoh", "euler"),
         help="observer discretisation (default: the problem's, exact ZOH unless it says Euler)",
     )
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Attach ``export``."""
+    p = subparsers.add_parser(
+        "export", help="the tuned controller and observer as JSON, C99, Python or an FMU"
+    )
+    add_controller_arguments(p)
+    p.add_argument("--format", choices=FORMATS, required=True)
     p.add_argument(
         "--float",
         dest="real",

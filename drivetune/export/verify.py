@@ -327,7 +327,9 @@ def verify(
         ExitStack() as cleanup,
     ):
         for kind, real in implementations:
-            new_state, step = _implementation(d, kind, real, Path(tmp), cc, flags, cleanup)
+            new_state, step = controller_implementation(
+                d, kind, real, Path(tmp), cleanup, cc=cc, flags=flags
+            )
             for lane, scale in enumerate(scales):
                 phi, gam = plant_step_matrices(d, scale)
                 got = closed_loop(step, new_state(), phi, gam, wref, load, noise[lane])
@@ -355,15 +357,27 @@ def verify(
     )
 
 
-def _implementation(
+def controller_implementation(
     d: ControllerDescription,
     kind: str,
     real: Real,
     workdir: Path,
-    cc: str,
-    flags: Sequence[str],
     cleanup: ExitStack,
+    *,
+    cc: str = "cc",
+    flags: Sequence[str] = COMPILE_FLAGS,
 ) -> tuple[Callable[[], Any], Step]:
+    """An export as ``(new_state, step)``: ``kind`` ``"c"`` (compiled with ``flags``, called
+    through ctypes), ``"python"`` (the generated module) or ``"fmu"`` (its sources built by fmpy,
+    co-simulated); built in ``workdir``, freed by ``cleanup``.
+
+    Raises
+    ------
+    VerificationError
+        When it does not build.
+    ExportError
+        For an unknown ``kind`` or a ``real`` the kind does not compute in.
+    """
     if kind == "python":
         if real != "double":
             raise ExportError("the Python export computes in double only")

@@ -70,6 +70,7 @@ def test_model_description_validates_and_documents_the_parameters(case, tmp_path
     assert variables["Ts"].unit == "s" and variables["observer_omega"].unit == "1/s"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", CASES, ids=IDS)
 def test_fmu_in_closed_loop_agrees_with_the_engine_and_the_c_export(case) -> None:
     d = _description(case)
@@ -146,6 +147,7 @@ def test_the_fmu_refuses_a_wrong_step_a_parameter_write_and_a_wrong_guid(tmp_pat
     assert library.fmi2Instantiate(b"x", 1, b"{wrong}", b"", callbacks, 0, 0) is None
 
 
+@pytest.mark.slow
 def test_cli_exports_and_verifies_an_fmu(capsys, tmp_path: Path) -> None:
     gains = ",".join(f"{k}={v!r}" for k, v in CASES[3].gains.items())
     code, out, _ = run_cli(
