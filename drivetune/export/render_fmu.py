@@ -126,6 +126,7 @@ def render_model_description(d: ControllerDescription, guid: str) -> str:
     description = (
         f"drivetune speed controller of a two-mass drive ({structure}; {gains}; Ts = {d.Ts!r} s), "
         "with the fourth-order integral disturbance observer (Kahsay et al., Energies 2026)"
+        + ("" if d.warning is None else f". WARNING: {d.warning}")
     )
     units = sorted({p.unit for p in params if p.kind == "Real"} | {"p.u."})
     variables = [

@@ -27,7 +27,7 @@ def test_the_stability_flag_is_the_engines() -> None:
         assert d.stable is stable and (d.warning is None) is stable
 
 
-@pytest.mark.parametrize("fmt", ["c", "json", "python"])
+@pytest.mark.parametrize("fmt", ["c", "json", "python", "fmu"])
 def test_every_rendering_of_an_unstable_controller_carries_the_warning(fmt: str) -> None:
     d = describe_controller(1, gains(UNSTABLE))
     files = render(d, fmt, "double")
