@@ -1,9 +1,12 @@
 """The package layering, checked: what may import what, and what the web process loads.
 
 Dependency direction (docs/architecture.md): ``cli → service → reports → jobs → optimizers,
-engine`` and ``service → export → engine``; engine and optimizers are pure libraries. The web
-application must start without the numerical stack (numba, scipy.optimize): it loads on first
-use of an analysis route.
+engine`` and ``service → export → engine``; engine and optimizers are pure libraries. The Python
+API, ``public`` (re-exported by ``drivetune/__init__.py``), sits on top beside ``cli``:
+``public → service, reports, jobs, export, engine, client``; nothing imports it and it does not
+import ``cli``. The web application must start without the numerical stack (numba,
+scipy.optimize): it loads on first use of an analysis route; ``import drivetune`` loads neither
+it nor the web stack.
 """
 
 from __future__ import annotations
@@ -23,20 +26,35 @@ PACKAGE = ROOT / "drivetune"
 FORBIDDEN: dict[str, frozenset[str]] = {
     "engine": frozenset(
         {"optimizers", "export", "jobs", "service", "cli", "reports", "client", "identify"}
-        | {"testbench"}
+        | {"testbench", "public"}
     ),
-    "optimizers": frozenset({"engine", "export", "jobs", "service", "cli", "reports", "client"}),
-    "export": frozenset({"optimizers", "jobs", "service", "cli", "reports", "client"}),
-    "jobs": frozenset({"service", "cli", "reports", "client"}),
-    "reports": frozenset({"service", "cli"}),
-    "service": frozenset({"cli"}),
+    "optimizers": frozenset(
+        {"engine", "export", "jobs", "service", "cli", "reports", "client", "public"}
+    ),
+    "export": frozenset({"optimizers", "jobs", "service", "cli", "reports", "client", "public"}),
+    "jobs": frozenset({"service", "cli", "reports", "client", "public"}),
+    "reports": frozenset({"service", "cli", "public"}),
+    "service": frozenset({"cli", "public"}),
+    "cli": frozenset({"public"}),
+    # the Python API: a layer on top beside the CLI
+    "public": frozenset({"cli"}),
     # identification fits the engine's twin to traces: a pure library above the engine only
     "identify": frozenset(
         {"optimizers", "export", "jobs", "service", "cli", "reports", "client", "testbench"}
+        | {"public"}
     ),
     # the simulated bench is a second implementation of the drive: it talks to the service over
     # HTTP only and computes nothing with the engine it is meant to check
-    "testbench": frozenset({"engine", "optimizers", "export", "jobs", "service", "cli", "reports"}),
+    "testbench": frozenset(
+        {"engine", "optimizers", "export", "jobs", "service", "cli", "reports", "public"}
+    ),
+}
+
+#: Modules at the package root and the drivetune packages they must never import.
+ROOT_MODULES: dict[str, frozenset[str]] = {
+    "errors.py": frozenset(FORBIDDEN) | {"client"},
+    "callable_module.py": frozenset(FORBIDDEN) | {"client"},
+    "client.py": frozenset({"engine", "optimizers", "export", "jobs", "reports", "cli", "public"}),
 }
 
 
@@ -64,6 +82,9 @@ def violations() -> list[str]:
         for path in sorted((PACKAGE / package).rglob("*.py")):
             for target in sorted(imported_packages(path) & forbidden):
                 broken.append(f"{path.relative_to(ROOT)} imports drivetune.{target}")
+    for name, forbidden in sorted(ROOT_MODULES.items()):
+        for target in sorted(imported_packages(PACKAGE / name) & forbidden):
+            broken.append(f"drivetune/{name} imports drivetune.{target}")
     return broken
 
 
@@ -105,10 +126,30 @@ def _numerical(modules: list[str]) -> list[str]:
         "from drivetune.service.api.app import create_app",
         "import drivetune.engine, drivetune.engine.errors, drivetune.engine.parameters",
         "import drivetune.optimizers",
+        "import drivetune",
+        "import drivetune; drivetune.tune, drivetune.Problem, drivetune.compare, drivetune.export",
     ],
 )
 def test_start_up_loads_neither_numba_nor_scipy_optimize(statement: str) -> None:
     assert _numerical(_modules_loaded_by(statement)) == []
+
+
+def test_importing_drivetune_loads_no_web_stack_database_or_plotting() -> None:
+    heavy = ("fastapi", "starlette", "uvicorn", "sqlalchemy", "matplotlib", "pandas", "httpx")
+    loaded = _modules_loaded_by("import drivetune")
+    assert [m for m in loaded if m.split(".")[0] in heavy] == []
+    assert [m for m in loaded if m.startswith("drivetune.")] == []
+
+
+def test_every_public_name_of_drivetune_resolves() -> None:
+    import drivetune
+    import drivetune.public as public
+
+    for name in drivetune.__all__:
+        assert getattr(drivetune, name) is not None, name
+    assert set(drivetune.__all__) <= set(public.__all__)
+    with pytest.raises(AttributeError):
+        _ = drivetune.no_such_name  # type: ignore[attr-defined]
 
 
 def test_the_check_sees_the_numerical_stack_when_it_loads() -> None:
@@ -127,3 +168,4 @@ def test_every_public_engine_name_resolves() -> None:
 
 def test_the_shared_error_base_depends_on_nothing() -> None:
     assert imported_packages(PACKAGE / "errors.py") == set()
+    assert imported_packages(PACKAGE / "callable_module.py") == set()

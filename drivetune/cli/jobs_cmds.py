@@ -16,7 +16,6 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from sqlalchemy import select
-from tqdm import tqdm
 
 from drivetune.cli import CliError
 from drivetune.cli.arguments import integer_in
@@ -26,6 +25,7 @@ from drivetune.jobs import migrate
 from drivetune.jobs.db import make_engine, read_session
 from drivetune.jobs.executors import EXECUTORS, load_dask
 from drivetune.jobs.models import Run, Study, StudyStatus
+from drivetune.jobs.progress_bar import StudyProgressBar
 from drivetune.jobs.queue import JobQueue
 from drivetune.jobs.runner import (
     ProgressLike,
@@ -165,7 +165,7 @@ def tune_spec(args: argparse.Namespace) -> StudySpec:
 
 def _cmd_tune(args: argparse.Namespace) -> int:
     spec = tune_spec(args)
-    with _ProgressBar(spec) as bar:
+    with StudyProgressBar(spec) as bar:
         if args.db:
             report = _tune_through_queue(spec, args.db, bar.callback_for)
         else:
@@ -260,36 +260,3 @@ def format_report(report: Mapping[str, Any]) -> str:
         else "preferred run: none"
     )
     return "\n\n".join([format_table(headers, rows), stats, chosen])
-
-
-class _ProgressBar:
-    """A tqdm bar on stderr counting objective evaluations over all runs."""
-
-    def __init__(self, spec: StudySpec) -> None:
-        self._bar = tqdm(
-            total=spec.runs * spec.budget.max_evals, unit="eval", file=sys.stderr, leave=False
-        )
-        self._done: dict[int, int] = {}
-
-    def __enter__(self) -> _ProgressBar:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self._bar.close()
-
-    def update(self, index: int, progress: ProgressLike) -> None:
-        """Advance to ``progress.nfev`` evaluations of run ``index``."""
-        step = int(progress.nfev) - self._done.get(index, 0)
-        self._done[index] = int(progress.nfev)
-        if step > 0:
-            self._bar.update(step)
-        self._bar.set_postfix(run=index + 1, best=f"{progress.best_f:.4g}", refresh=False)
-
-    def callback_for(self, index: int) -> RunCallback:
-        """An optimiser callback reporting run ``index`` to the bar."""
-        self._done[index] = 0
-
-        def callback(progress: ProgressLike) -> None:
-            self.update(index, progress)
-
-        return callback

@@ -57,3 +57,9 @@ __all__ = [
     "describe_controller",
     "render",
 ]
+
+# ``drivetune.export(result)`` is the Python API's export (drivetune.public.exporting.export):
+# this package's module object is callable as that function (drivetune/callable_module.py).
+from drivetune.callable_module import make_callable  # noqa: E402
+
+make_callable(__name__, "drivetune.public.exporting:export")

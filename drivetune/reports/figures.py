@@ -29,6 +29,7 @@ from drivetune.engine import (  # noqa: E402
     simulate,
     stability_sweep,
 )
+from drivetune.reports.plots import convergence_figure, response_figure  # noqa: E402
 
 FORMATS: tuple[str, ...] = ("png", "svg")
 
@@ -88,24 +89,10 @@ def response_figures(
     paths = []
     for case in figure_scenarios(noise_sigma=noise_sigma, seed=seed):
         response = simulate(structure, gains, t2_scales=case.t2_scales, scenario=case.scenario)
-        fig, axes = plt.subplots(2, 2, figsize=(10, 6.5), sharex=True)
-        panels = (
-            ("ω1 motor speed (p.u.)", response.omega_motor),
-            ("ω2 load speed (p.u.)", response.omega_load),
-            ("me electromagnetic torque (p.u.)", response.torque_motor),
-            ("ms shaft torque (p.u.)", response.torque_shaft),
-        )
-        for ax, (label, signal) in zip(axes.flat, panels, strict=True):
-            for row, scale in enumerate(response.t2_scales):
-                ax.plot(response.t, signal[row], lw=1.0, label=f"T2 = {scale:g}·T2n")
-            ax.set_ylabel(label)
-            ax.grid(alpha=0.3)
-        axes[0, 0].legend(fontsize=8)
-        for ax in axes[1]:
-            ax.set_xlabel("t (s)")
         speed = case.scenario.wref
-        fig.suptitle(
-            f"{case.figure}: Structure {structure}, ωr = {speed:g} p.u., rated load at 1 s"
+        fig = response_figure(
+            response,
+            f"{case.figure}: Structure {structure}, ωr = {speed:g} p.u., rated load at 1 s",
         )
         paths += _save(fig, out_dir, f"{case.figure}_response_{_speed_label(speed)}")
     return paths
@@ -195,16 +182,8 @@ def study_figures(study: StudyFigureData, out_dir: Path) -> list[Path]:
     ax.set_title(f"J of every run: Structure {study.structure}, {study.optimizer}")
     paths += _save(fig, out_dir, "table1_J_distribution")
     # convergence: best-so-far J against evaluations
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    for run in study.runs:
-        if run.history:
-            history = np.array(run.history, dtype=float)
-            ax.plot(history[:, 1], history[:, 2], lw=1.0, label=f"run {run.index + 1}")
-    ax.set_xlabel("objective evaluations")
-    ax.set_ylabel("best-so-far J")
-    ax.set_yscale("log")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=6, ncol=3)
-    ax.set_title("convergence of every run")
+    fig = convergence_figure(
+        [(f"run {run.index + 1}", run.history) for run in study.runs], "convergence of every run"
+    )
     paths += _save(fig, out_dir, "convergence")
     return paths + gain_figures(study.structure, study.preferred.gains, out_dir)

@@ -1,0 +1,135 @@
+"""``drivetune.export``: a tuned controller as the files a drive's firmware needs.
+
+What ``drivetune export`` writes (docs/export.md): the discrete controller and observer of one
+gain set as JSON, C99 (header and source, ``double`` or ``float``) or dependency-free Python, and
+its closed-loop verification against the engine.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from drivetune.public.problem import ProblemLike, as_problem
+from drivetune.public.tuning import TunedRun, TuneResult
+
+if TYPE_CHECKING:
+    from drivetune.export import ControllerDescription, Real
+    from drivetune.export.verify import Verification
+
+__all__ = ["ControllerExport", "export"]
+
+
+@dataclass(frozen=True)
+class ControllerExport:
+    """The files of one exported controller, and its description.
+
+    Attributes
+    ----------
+    description : drivetune.export.ControllerDescription
+        Every coefficient, the state and the order of operations.
+    format : str
+        ``json``, ``c`` or ``python``.
+    real : str
+        The C arithmetic, ``double`` or ``float``.
+    files : dict
+        File name → text (``c``: ``drivetune_ctrl.h`` and ``drivetune_ctrl.c``).
+    """
+
+    description: ControllerDescription
+    format: str
+    real: str
+    files: dict[str, str]
+
+    def write(self, directory: str | os.PathLike[str]) -> list[Path]:
+        """Write the files into ``directory`` (created if missing); return their paths."""
+        out = Path(directory)
+        out.mkdir(parents=True, exist_ok=True)
+        paths = []
+        for name, text in self.files.items():
+            path = out / name
+            path.write_text(text, encoding="utf-8")
+            paths.append(path)
+        return paths
+
+    def verify(self, noise_sigma: float = 0.0) -> Verification:
+        """Run the export in closed loop with the engine's exact plant and compare the signals.
+
+        C is compiled with the system's ``cc``; the JSON and Python formats are checked through
+        the Python reference (its literals are the JSON's numbers). ``passed`` and ``lines()`` of
+        the result tell the agreement at T2n and 3.6·T2n.
+        """
+        from drivetune.export import check_real
+        from drivetune.export.verify import verify
+
+        implementations: tuple[tuple[str, Real], ...] = (
+            (("c", check_real(self.real)),) if self.format == "c" else (("python", "double"),)
+        )
+        return verify(self.description, implementations=implementations, noise_sigma=noise_sigma)
+
+
+def export(
+    source: TuneResult | TunedRun | Mapping[str, float],
+    *,
+    format: str = "c",
+    real: str = "double",
+    problem: ProblemLike | None = None,
+    run: int | None = None,
+    Ts: float | None = None,
+) -> ControllerExport:
+    """Export a tuned controller for a drive.
+
+    Parameters
+    ----------
+    source : TuneResult, TunedRun or mapping
+        A tuning result (its preferred run, or ``run``), one of its runs, or gains by name.
+    format : str
+        ``c`` (C99 header and source), ``json`` or ``python``.
+    real : str
+        The C arithmetic, ``double`` or ``float``.
+    problem : Problem, dict or path, optional
+        The problem the gains were tuned on; needed with a run or gains (a result knows its own).
+    run : int, optional
+        With a result: the index of the run to export (from 0) instead of the preferred run.
+    Ts : float, optional
+        The drive's sample time in seconds; default the problem's.
+
+    Returns
+    -------
+    ControllerExport
+
+    Raises
+    ------
+    ValueError
+        For gains outside the engine's limits, a bad format, ``real`` or ``Ts``.
+    """
+    from drivetune.export import describe_controller, render
+
+    if isinstance(source, TuneResult):
+        chosen = source.run(run) if run is not None else source.preferred or source.best
+        tuned_on = as_problem(problem) if problem is not None else source.problem
+        gains = chosen.gains
+        provenance = {"optimizer": source.optimizer, "run": chosen.index + 1}
+        if source.study_id is not None:
+            provenance["study"] = source.study_id
+    else:
+        if problem is None:
+            raise ValueError("problem: needed to export a run or gains (the problem tuned on)")
+        if run is not None:
+            raise ValueError("run: only with a TuneResult")
+        tuned_on = as_problem(problem)
+        gains = source.gains if isinstance(source, TunedRun) else dict(source)
+        provenance = {}
+    description = describe_controller(
+        tuned_on.structure,
+        gains,
+        problem=tuned_on.engine_problem(),
+        Ts=Ts,
+        source=provenance,
+    )
+    return ControllerExport(
+        description=description, format=format, real=real, files=render(description, format, real)
+    )

@@ -1,0 +1,89 @@
+"""A problem object from a user — a dict or a JSON file — checked exactly as the HTTP API checks it.
+
+The object is what a study's ``problem`` is over HTTP (``structure`` and any of ``plant``,
+``observer``, ``scenario``, ``inertia``, ``weights``, ``bounds``, ``delay``, ``ideal_feedback``,
+``error``, ``penalty``, ``divergence_limit``, ``tail_fraction``). :func:`check_problem` applies
+the study spec's rules for a problem (an object of at most 64 keys with ``structure`` 1, 2 or 3,
+finite JSON) and the engine's full validation (:func:`describe_for_submission`);
+:func:`read_problem_file` reads one from a file first. Both raise :class:`InvalidProblem` with a
+one-line message naming the field (and the file). ``drivetune --problem FILE.json`` and
+``drivetune.Problem`` both come through here.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from drivetune.service.submission import InvalidProblem, describe_for_submission
+
+__all__ = ["InvalidProblem", "check_problem", "read_problem_file"]
+
+
+def _reject_constant(name: str) -> float:
+    raise ValueError(f"{name} is not allowed (JSON numbers must be finite)")
+
+
+def check_problem(data: Mapping[str, Any]) -> None:
+    """Validate a problem object as ``POST /api/v1/studies`` validates a study's ``problem``.
+
+    Raises
+    ------
+    InvalidProblem
+        Naming the offending field, e.g. ``plant.T2n: must be positive, got -1``.
+    """
+    from pydantic import ValidationError
+
+    from drivetune.jobs.spec import parse_spec
+
+    if not isinstance(data, Mapping):
+        raise InvalidProblem(f"problem: must be an object, got {type(data).__name__}")
+    try:
+        parse_spec(
+            {"problem": dict(data), "optimizer": {"name": "bioa"}, "budget": {"max_evals": 1}},
+            operator_limits=False,
+        )
+    except ValidationError as exc:
+        problems = [e for e in exc.errors() if e["loc"][:1] == ("problem",)]
+        if problems:
+            first = problems[0]
+            where = ".".join(str(p) for p in first["loc"])
+            message = str(first["msg"]).removeprefix("Value error, ")
+            if not message.startswith(where):
+                message = f"{where}: {message}"
+            raise InvalidProblem(message) from None
+    describe_for_submission(data)
+
+
+def read_problem_file(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Read a problem file (one JSON object), check it, and return the object as written.
+
+    Raises
+    ------
+    InvalidProblem
+        Naming the file (unreadable, not UTF-8, not JSON, not an object) or the field.
+    """
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InvalidProblem(f"cannot read {path}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise InvalidProblem(f"{path} is not UTF-8 text") from None
+    try:
+        data = json.loads(text, parse_constant=_reject_constant)
+    except json.JSONDecodeError as exc:
+        raise InvalidProblem(
+            f"{path} is not valid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})"
+        ) from None
+    except ValueError as exc:
+        raise InvalidProblem(f"{path}: {exc}") from None
+    if not isinstance(data, dict):
+        raise InvalidProblem(f"{path} must hold a JSON object, got {type(data).__name__}")
+    try:
+        check_problem(data)
+    except InvalidProblem as exc:
+        raise InvalidProblem(f"{path}: {exc}") from None
+    return data
