@@ -12,7 +12,9 @@ equal modulus and it does not converge on them. This is why the analysis refuses
 from __future__ import annotations
 
 import os
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
@@ -50,4 +52,7 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from bench.provenance import measured
+
+    raise SystemExit(measured(main))

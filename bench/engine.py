@@ -67,6 +67,7 @@ from drivetune.jobs.threads import available_cores  # noqa: E402
 from tests.reference import reference_objective  # noqa: E402
 
 numpy_objective = _bench_module("numpy_loop").numpy_objective
+import bench.provenance as provenance  # noqa: E402
 
 BATCHES = (1, 32, 256, 4096, 100_000)
 
@@ -127,40 +128,42 @@ def host_features() -> set[str]:
 
 
 class Core(NamedTuple):
-    """A core's nominal vector resources per cycle (vendor optimisation guides)."""
+    """A core's nominal vector instructions per cycle at the compiled vector width (vendor
+    optimisation guides)."""
 
     name: str
     doubles: int  # vector width the kernel is compiled for, in doubles
-    fma_pipes: int  # FMA and multiply
-    add_pipes: int  # FP add/min/max (0: on the FMA pipes)
-    fp_pipes: int  # every FP vector pipe (logic, compare and blend run on any)
-    loads: int  # vector loads per cycle
-    stores: int  # vector stores per cycle
+    fma_pipes: float  # FMA and multiply instructions per cycle
+    add_pipes: float  # FP add/min/max (0: on the FMA pipes)
+    fp_pipes: float  # every FP vector pipe (logic, compare and blend run on any)
+    loads: float  # vector loads per cycle
+    stores: float  # vector stores per cycle
 
     def describe(self) -> str:
         bits = 64 * self.doubles
-        adds = (
-            f"{self.add_pipes} × {bits}-bit FP add pipes"
-            if self.add_pipes
-            else "FP adds on the FMA pipes"
-        )
+        adds = f"{self.add_pipes:g} FP adds" if self.add_pipes else "FP adds on the FMA pipes"
         return (
-            f"{self.fma_pipes} × {bits}-bit FMA/multiply pipes, {adds}; {self.loads} × "
-            f"{bits}-bit loads and {self.stores} × {bits}-bit store per cycle"
+            f"{bits}-bit instructions per cycle: {self.fma_pipes:g} FMA/multiply, {adds}, "
+            f"{self.loads:g} loads, {self.stores:g} stores"
         )
 
 
-def core_resources(info: dict[str, str], features: set[str]) -> Core:
-    """The nominal resources of this host's core, by vendor, family and vector features."""
+def core_resources(info: dict[str, str], features: set[str], code_bits: int) -> Core:
+    """The nominal resources of this host's core for vector code ``code_bits`` wide.
+
+    The core is named from its vendor, family and model (``bench/provenance.py``'s table), not
+    guessed from feature flags. Zen 3 and Zen 4 both have two 256-bit FMA pipes, two 256-bit FP
+    add pipes, two 256-bit loads and one 256-bit store per cycle; Zen 4 runs a 512-bit
+    instruction as two halves, so at 512 bits each resource retires half as many instructions.
+    Other cores are assumed to be like that at 256 bits (and say so).
+    """
     vendor, family = info.get("vendor_id", ""), int(info.get("cpu family", "0") or 0)
-    if vendor == "AuthenticAMD" and family == 25 and "avx512f" not in features:
-        return Core("Zen 3", 4, 2, 2, 4, 2, 1)
-    if vendor == "AuthenticAMD" and family in (25, 26):  # Zen 4/5: 512-bit ops in two halves
-        return Core("Zen 4/5 (256-bit pipes)", 4, 2, 2, 4, 2, 1)
-    if "avx512f" in features:  # Skylake-SP and later server cores; the kernel compiles to ymm
-        return Core("AVX-512 server core (ymm code)", 4, 2, 0, 3, 2, 1)
-    doubles = 4 if "avx2" in features else 2
-    return Core("unknown core (assumed)", doubles, 2, 0, 3, 2, 1)
+    arch = provenance.microarchitecture(vendor, family, int(info.get("model", "0") or 0))
+    doubles = code_bits // 64
+    halves = 2 if code_bits > 256 else 1
+    known = vendor == "AuthenticAMD" and ("Zen 3" in arch or "Zen 4" in arch)
+    name = arch if known else f"{arch}: resources assumed"
+    return Core(name, doubles, 2 / halves, 2 / halves, 4 / halves, 2 / halves, 1 / halves)
 
 
 @njit(fastmath={"contract"})
@@ -335,19 +338,6 @@ def _run_fresh(fresh) -> None:
         kernels.closed_loop = original
 
 
-def kernel_vector_registers() -> dict[str, int]:
-    """Packed-double FMAs by register width in a fresh (uncached) compile of the kernel."""
-    fresh = njit(nogil=True, fastmath=kernels.FLOAT_FLAGS)(kernels.closed_loop.py_func)
-    _run_fresh(fresh)
-    counts: Counter[str] = Counter()
-    for asm in fresh.inspect_asm().values():
-        for line in asm.splitlines():
-            match = re.match(r"\s*vfn?m(add|sub)\d+pd\s+.*?([xyz]mm)", line)
-            if match:
-                counts[match.group(2)] += 1
-    return {reg: counts.get(reg, 0) for reg in ("zmm", "ymm", "xmm")}
-
-
 def rates(evaluate, batch: int, repeats: int, rng: np.random.Generator, problem: Problem) -> dict:
     """Median wall and CPU rates of ``evaluate(X)`` at ``batch`` candidates."""
     lo, hi = problem.bounds_array.T
@@ -506,7 +496,9 @@ def main() -> int:
 
     # 1. the machine and the limit
     info, features = cpu_info(), host_features()
-    core = core_resources(info, features)
+    registers = provenance.packed_fma_registers(provenance.kernel_assembly())
+    code_bits = 512 if registers["zmm"] else 256 if registers["ymm"] else 128
+    core = core_resources(info, features, code_bits)
     doubles = core.doubles
     clock = measured_clock_ghz()
     costs = measured_vector_costs(clock, doubles)
@@ -521,16 +513,11 @@ def main() -> int:
         "measured_cycles_per_vector_op": costs,
         "kernel": limit,
     }
-    isa = "AVX-512" if "avx512f" in features else "AVX2 + FMA, no AVX-512"
-    if "avx2" not in features:
-        isa = "no AVX2"
-    log(
-        f"Machine: {cpu_name()} (family {info.get('cpu family')} model {info.get('model')}: "
-        f"{core.name}), {cores} cores, {isa}; load average {report['load_average_before']} "
-        "(shared machine: other work running)"
-    )
+    for line in provenance.machine_lines():
+        log(line[0].upper() + line[1:])
+    log(f"  {provenance.load_line('at the start', os.getloadavg())}")
     log(f"  clock ≈ {clock:.2f} GHz (dependent FMA chain, 4-cycle latency)")
-    log(f"  per core (nominal, {core.name}): {core.describe()}")
+    log(f"  per core (nominal, {core.name}), {core.describe()}")
     log(
         f"  measured during this run, cycles per {64 * doubles}-bit instruction in L1-resident "
         f"loops (nominal {1 / core.fma_pipes:.2f}, {1 / core.loads:.2f}, {1 / core.stores:.2f}): "
@@ -540,8 +527,10 @@ def main() -> int:
     )
     totals = limit["totals"]
     log(
-        f"  Structure 1 kernel per vector of {doubles} lane-samples (counted in its compiled "
-        f"loops, `--loops`): FMA/multiply {totals['fma']:.1f}, add/sub/min/max "
+        f"  Structure 1 kernel per vector of lanes (counted by hand in the 256-bit build of "
+        f"an AVX2 host and applied per {64 * doubles}-bit vector of this host's build, which "
+        "is an assumption: `--loops` prints the loops compiled here to recount): "
+        f"FMA/multiply {totals['fma']:.1f}, add/sub/min/max "
         f"{totals['add']:.1f}, and/compare/blend {totals['logic']:.1f}, loads "
         f"{totals['loads']:.1f}, stores {totals['stores']:.1f}"
     )
@@ -561,7 +550,7 @@ def main() -> int:
         )
     )
     log(
-        f"  limit, one core: {limit['vector_samples']:,.0f} vector-samples × "
+        f"  estimated limit, one core: {limit['vector_samples']:,.0f} vector-samples × "
         f"{limit['cycles'][limit['binding']]:.1f} cycles = {limit['cycles_per_eval']:,.0f} "
         f"cycles per evaluation -> {limit['limit']:,.0f} evaluations/s "
         f"(FMA pipes alone: {limit['fma_limit']:,.0f}/s)"
@@ -572,13 +561,13 @@ def main() -> int:
             log(f"    {label:<11} {counts}")
 
     # 2. vector width
-    registers = kernel_vector_registers()
     report["kernel_packed_fma"] = registers
     report["numba_cpu_features_set"] = kernels.numba_config.CPU_FEATURES is not None
     log(
         f"\nThe kernel as compiled here (numba target features "
         f"{'with -prefer-256-bit' if report['numba_cpu_features_set'] else 'LLVM default'}): "
-        f"packed FMAs zmm {registers['zmm']}, ymm {registers['ymm']}, xmm {registers['xmm']}"
+        f"{provenance.vector_width(registers)}; packed FMAs zmm {registers['zmm']}, "
+        f"ymm {registers['ymm']}, xmm {registers['xmm']}"
     )
     problem = Problem(structure=1)
     if "avx512f" not in features:
@@ -740,4 +729,7 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from bench.provenance import measured
+
+    raise SystemExit(measured(main, kernel=True))

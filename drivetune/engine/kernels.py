@@ -60,8 +60,11 @@ def prefer_512_bit_vectors() -> bool:
 
     Measured by ``bench/engine.py`` on the project's former AVX-512 host (an Intel Xeon): 1.13-1.19x
     in three runs on a loaded machine, 0.96-0.97x in the last two (``bench/results/engine.txt``;
-    in the quiet run the compiled kernel held no zmm FMAs), so the gain is unconfirmed. On a host
-    without AVX-512 (the current AMD EPYC, AVX2) it does nothing. A compile-time choice for
+    in the quiet run the compiled kernel held no zmm FMAs), so the gain is unconfirmed. It takes
+    effect on AVX-512 hosts such as the current development machine (AMD EPYC family 25 model
+    17, Zen 4 "Genoa", under KVM), where the compiled closed loop's packed FMAs are zmm
+    (``bench/provenance.py`` reads the width from the compiled code and every benchmark prints
+    it); on a host without AVX-512 it does nothing. A compile-time choice for
     this process's numba target, made before the first compile (numba keys its cache by the
     target features, so cached code always matches); an operator's own ``NUMBA_CPU_FEATURES`` is
     left alone. Returns whether the preference was set.

@@ -10,8 +10,14 @@ from drivetune.jobs.threads import MAX_ENGINE_THREADS
 
 
 class EngineThreadSettings(BaseSettings):
-    """``engine_threads`` (``DRIVETUNE_ENGINE_THREADS``): threads per engine call; unset: the
-    caller's default."""
+    """Threads of the engine.
+
+    Attributes
+    ----------
+    engine_threads
+        Threads per engine call (``DRIVETUNE_ENGINE_THREADS``); unset: the caller's default
+        (every core for the CLI and the API, 1 in queue workers).
+    """
 
     model_config = SettingsConfigDict(env_prefix="DRIVETUNE_", extra="ignore")
 

@@ -49,8 +49,9 @@ DEFAULT_RUNS = 12
 DEFAULT_BUDGET = 4000
 """Evaluations per run. At 4000 BiOA (tuned), PSO, DE and CMA-ES have converged on Structures 1
 and 3 — every run within 0.005 % of the best J seen, most within 1e-5 % — while random search
-stays about 0.5 % apart and GWO's and BiOA-as-printed's slower convergence still shows (README,
-"Repeatability", fixed-budget columns at 100, 300, 1000 and 4000; seed 0, 12 runs), so the
+stays about 0.5 % apart and GWO's and BiOA-as-printed's slower convergence still shows
+(bench/results/repeatability.md, the fixed-budget columns at 100, 300, 1000 and 4000; seed 0, 12
+runs), so the
 statistics at the full budget measure repeatability, not truncation, and the fixed-budget
 read-outs show the small budgets where optimisers differ."""
 DEFAULT_SEED = 0

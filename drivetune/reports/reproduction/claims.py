@@ -1011,7 +1011,8 @@ CLAIMS: tuple[Claim, ...] = (
         "bioa_superior",
         "BiOA is superior to GWO and PSO (after [35]), so it is used to tune the gains.",
         "§3.4.1",
-        "J of 12 runs each at equal budgets: A12 and Holm-adjusted Mann-Whitney p",
+        "J of 12 runs each at equal budgets, with drivetune's tuned BiOA (bioa's ablation-chosen "
+        "defaults, not Algorithm 1 as printed: bioa:paper): A12 and Holm-adjusted Mann-Whitney p",
         None,
         "optimizers",
         BIOA_RULE,
@@ -1022,7 +1023,8 @@ CLAIMS: tuple[Claim, ...] = (
         "bioa_repeatable",
         "Small, similar errors over all runs confirm the accuracy and stability of BiOA.",
         "§3.4.1, Fig. 8",
-        "relative spread of J over BiOA's runs in drivetune",
+        "relative spread of J over the runs of drivetune's tuned BiOA (bioa's ablation-chosen "
+        "defaults, not Algorithm 1 as printed)",
         None,
         "optimizers",
         BIOA_SPREAD_RULE,

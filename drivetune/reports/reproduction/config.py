@@ -26,7 +26,7 @@ class ReproductionConfig:
         (the paper's 12 by default).
     budget
         Objective evaluations per run. The default, 4000, is where BiOA, PSO and DE converge
-        (README, "Repeatability of the optimisers").
+        (bench/results/repeatability.md).
     seed
         Root seed of every study.
     sensitivity_runs

@@ -1,0 +1,87 @@
+"""``bench/provenance.py``: the machine named from family/model, the load judged, the compiled
+vector width read from assembly, one header that every benchmark prints."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+from bench import provenance
+from docsite.results_pages import provenance_block
+
+BENCH = Path(__file__).resolve().parents[2] / "bench"
+
+
+@pytest.mark.parametrize(
+    ("vendor", "family", "model", "expected"),
+    [
+        ("AuthenticAMD", 25, 17, 'Zen 4 ("Genoa")'),  # this project's machine: AVX-512
+        ("AuthenticAMD", 25, 1, 'Zen 3 ("Milan")'),  # the machine of the older engine figures
+        ("AuthenticAMD", 25, 0x61, 'Zen 4 ("Raphael", "Phoenix")'),
+        ("AuthenticAMD", 26, 2, "Zen 5"),
+        ("AuthenticAMD", 23, 0x31, 'Zen 2 ("Rome")'),
+        ("GenuineIntel", 6, 85, "Skylake-SP / Cascade Lake"),
+    ],
+)
+def test_the_microarchitecture_comes_from_family_and_model(vendor, family, model, expected):
+    assert provenance.microarchitecture(vendor, family, model) == expected
+
+
+def test_an_unknown_cpu_is_called_unknown_not_guessed() -> None:
+    name = provenance.microarchitecture("GenuineIntel", 6, 1)
+    assert name.startswith("unknown") and "family 6, model 1" in name
+
+
+def test_the_vector_extension_is_the_widest_flag() -> None:
+    assert provenance.vector_extensions({"avx2", "fma", "avx512f", "avx512vl"}).startswith(
+        "AVX-512"
+    )
+    assert provenance.vector_extensions({"avx2", "fma"}) == "AVX2 + FMA, no AVX-512"
+
+
+def test_the_compiled_width_is_read_from_the_fmas_of_the_assembly() -> None:
+    asm = (
+        "\tvfmadd231pd\t%zmm1, %zmm2, %zmm3\n\tvfnmadd213pd\t(%rax), %zmm4, %zmm5\n"
+        "\tvfmadd231pd\t%ymm1, %ymm2, %ymm3\n\tvfmadd231sd\t%xmm1, %xmm2, %xmm3\n"
+    )
+    counts = provenance.packed_fma_registers([asm])
+    assert counts == {"zmm": 2, "ymm": 1, "xmm": 0}  # the scalar sd FMA is not packed
+    assert provenance.vector_width(counts) == "512-bit (zmm)"
+    assert provenance.vector_width({"zmm": 0, "ymm": 3, "xmm": 0}) == "256-bit (ymm)"
+
+
+def test_the_machine_is_called_shared_only_when_the_load_says_so() -> None:
+    cores = provenance.usable_cores()
+    assert "quiet" in provenance.load_line("before", (0.1 * cores, 0.0, 0.0))
+    busy = provenance.load_line("before", (2.0 * cores, 0.0, 0.0))
+    assert "shared" in busy and "quiet" not in busy
+
+
+def test_the_header_is_the_block_the_results_pages_read() -> None:
+    text = provenance.header("bench/example.py --repeats 1")
+    block = provenance_block(text + "\n\nfigures\n")
+    assert block == text
+    lines = text.splitlines()
+    assert lines[0] == "# provenance: bench/example.py --repeats 1"
+    body = "\n".join(lines)
+    for field in ("date:", "commit", "machine:", "family", "vector extensions:", "cores:"):
+        assert field in body
+    assert "load average before" in lines[-1]
+
+
+def test_every_benchmark_runs_its_main_through_the_shared_header() -> None:
+    missing = []
+    for path in sorted(BENCH.glob("*.py")):
+        if path.name in ("provenance.py", "numpy_loop.py"):  # the helper; a library
+            continue
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        calls = [
+            node.func.id
+            for node in ast.walk(tree)
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
+        ]
+        if "measured" not in calls:
+            missing.append(path.name)
+    assert missing == []
