@@ -97,7 +97,7 @@ def test_getting_started_reaches_a_tuned_controller_by_each_route(
     documented_service: str, tmp_path: Path
 ) -> None:
     blocks = examples(DOCS / "getting-started.md")
-    assert [b.code for b in blocks][0] == "scripts/run"
+    assert blocks[0].code.strip() == "scripts/run"
     started = time.monotonic()
     done = run_examples(
         blocks[1:],
