@@ -30,6 +30,8 @@ class ResultPage:
     source: str
     command: str
     about: str
+    note: str = ""
+    """What an output without a provenance block is known to have been measured on."""
 
 
 PAGES: tuple[ResultPage, ...] = (
@@ -41,6 +43,11 @@ PAGES: tuple[ResultPage, ...] = (
         "Evaluations per second of the compiled kernel (Structure 1, 8,000 controller steps per "
         "evaluation) by batch size and thread count, the kernel's compiled vector width and "
         "instruction counts, and the limit they imply on this machine.",
+        note="Its own header names the host: an AMD EPYC of family 25 model 1 (Zen 3, AVX2, no "
+        "AVX-512), whose kernel compiled to 256-bit vectors. That is not the current "
+        "development machine (family 25 model 17, Zen 4, AVX-512, kernel compiled to 512-bit "
+        "vectors: [The machine](machine.md)), so none of these figures — rates, instruction "
+        "counts, the limit — describe it.",
     ),
     ResultPage(
         "machine",
@@ -60,6 +67,9 @@ PAGES: tuple[ResultPage, ...] = (
         "--seed 0",
         "Equal budgets, 12 seeded runs per optimiser and structure: J statistics, fixed-budget "
         "gaps, fixed-target runs and ERT, pairwise tests (Holm-adjusted).",
+        note="Its figures are J values and evaluation counts, which do not depend on the "
+        "machine; its timing line (CPU and wall time) does, and its header does not name the "
+        'machine beyond "the shared 2-core development machine" of 2026-12-15.',
     ),
     ResultPage(
         "auto-tuner",
@@ -90,6 +100,8 @@ PAGES: tuple[ResultPage, ...] = (
         "load_open_quiet.txt",
         ".venv/bin/python bench/load.py --mode open --rate 200 --seconds 20",
         "The dashboard's mix of reads against a real `drivetune serve` with busy workers.",
+        note="Its header gives the commit and the time (the lead's runs of 2026-12-17 with "
+        "nothing else running) but not the machine.",
     ),
     ResultPage(
         "export-agreement",
@@ -143,6 +155,8 @@ def page_markdown(page: ResultPage) -> str:
             "    This output predates `bench/provenance.py` and does not say, in the shared "
             "form, the machine, load, commit and date it was measured at; its own header (below) "
             "is all there is. Rerun the command above to replace it.",
+            "",
+            *([f"    {page.note}"] if page.note else []),
             "",
         ]
     else:
