@@ -93,6 +93,7 @@ def test_the_site_builds_strictly(tmp_path: Path) -> None:
 @pytest.mark.slow
 def test_a_broken_link_fails_the_build(tmp_path: Path) -> None:
     copy = tmp_path / "tree"
+    copy.mkdir()
     for name in ("mkdocs.yml", "docsite", "docs", "bench", "drivetune"):
         source = ROOT / name
         if source.is_dir():
