@@ -71,4 +71,6 @@ nav:
       - "The tuner on S1, S3, re-measured": results/auto-tuner-s1-s3.md
       - Reproduction of the paper: results/reproduction.md
       - API responsiveness: results/api-load.md
+      - Stopping long work: results/stop-latency.md
+      - Worker memory: results/worker-memory.md
       - Controller export agreement: results/export-agreement.md

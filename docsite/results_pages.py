@@ -104,6 +104,20 @@ PAGES: tuple[ResultPage, ...] = (
         "nothing else running) but not the machine.",
     ),
     ResultPage(
+        "stop-latency",
+        "Stopping long work",
+        "stop_latency.txt",
+        ".venv/bin/python bench/stop_latency.py",
+        "How long a cancelled study's workers take to go idle in the middle of a long batch.",
+    ),
+    ResultPage(
+        "worker-memory",
+        "Worker memory",
+        "worker_memory.txt",
+        ".venv/bin/python bench/worker_memory.py",
+        "A worker process's resident memory after studies, and the signal cache's budget.",
+    ),
+    ResultPage(
         "export-agreement",
         "Controller export agreement",
         "export_agreement.txt",
