@@ -58,6 +58,7 @@ nav:
       - HTTP API: reference/http-api.md
       - Python API: reference/python.md
       - Controller export: export.md
+      - Optimiser plugins: plugins.md
   - Operations:
       - Deployment: deployment.md
       - Settings: operations/settings.md
