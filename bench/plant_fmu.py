@@ -51,4 +51,6 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from bench.provenance import measured
+
+    raise SystemExit(measured(main))
