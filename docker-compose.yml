@@ -56,6 +56,7 @@ services:
     environment:
       <<: *drivetune-env
       DRIVETUNE_API_TOKEN: "${DRIVETUNE_API_TOKEN:?set DRIVETUNE_API_TOKEN, the bearer token writes need}"
+      DRIVETUNE_ALLOWED_HOSTS: "${DRIVETUNE_ALLOWED_HOSTS:-}"  # empty: loopback names only
     ports:
       - "${DRIVETUNE_API_BIND:-127.0.0.1}:${DRIVETUNE_API_PORT:-8000}:8000"
     healthcheck:

@@ -13,12 +13,21 @@ client (keep-alive connections) so that the generator costs little CPU, in one o
   shows up in it instead of slowing the arrivals down (no coordinated omission).
 * ``--mode closed`` (peak throughput): N clients send back to back with no think time; the
   latency is then about clients / throughput and says little about a user's wait.
+* ``--mode streams`` (issue 27): ``--streams`` progress streams stay open on a 40-run study
+  the workers are computing, while ``/healthz`` and the read mix are probed at ``--rate``
+  per second (open loop); the figures are the probes' latencies and the events the streams
+  received. The streams all come from this one client, so its per-client cap is raised.
+
+In open mode, 503 answers (load shedding, ``Retry-After``) are counted apart from errors, and
+after the burst ``--after`` sequential requests check that no backlog is left.
 
 Prints p50/p95/p99 latency overall and per endpoint, requests, throughput, errors, the API
 process's CPU time per request and the load average before and after (the machine may be
 shared).
 
     .venv/bin/python bench/load.py --mode open --rate 200 --seconds 20
+    .venv/bin/python bench/load.py --mode open --rate 400 --seconds 20
+    .venv/bin/python bench/load.py --mode streams --streams 500 --rate 20 --seconds 30
     .venv/bin/python bench/load.py --mode closed --clients 50 --idle-workers
     .venv/bin/python bench/load.py --clients 10 --seconds 5 --json
     .venv/bin/python bench/load.py --mode closed --idle-workers --py-spy /tmp/serve.txt
@@ -71,9 +80,12 @@ def study(structure: int, max_evals: int, runs: int = 12) -> dict[str, Any]:
     }
 
 
-def prepare(url: str, timeout: float = 300.0, *, idle_workers: bool = False) -> dict[str, int]:
-    """Submit a small study and wait for it, then a long one and wait until both workers run
-    (with ``idle_workers``, a short one, and wait until it has finished)."""
+def prepare(
+    url: str, timeout: float = 300.0, *, idle_workers: bool = False, busy_runs: int = 4
+) -> dict[str, int]:
+    """Submit a small study and wait for it, then a long one of ``busy_runs`` runs and wait
+    until both workers run (with ``idle_workers``, a short one, and wait until it has
+    finished)."""
     with httpx.Client(base_url=url + API, timeout=30) as http:
         finished = http.post("/studies", json=study(1, 400)).raise_for_status().json()["id"]
         deadline = time.monotonic() + timeout
@@ -81,7 +93,8 @@ def prepare(url: str, timeout: float = 300.0, *, idle_workers: bool = False) -> 
             if time.monotonic() > deadline:
                 raise RuntimeError("the warm-up study did not finish")
             time.sleep(0.5)
-        long_study = study(3, 400 if idle_workers else 1_000_000, runs=4)  # minutes of work
+        budget = 400 if idle_workers else min(1_000_000, 10_000_000 // busy_runs)  # minutes
+        long_study = study(3, budget, runs=busy_runs)
         busy = http.post("/studies", json=long_study).raise_for_status().json()["id"]
         while True:
             detail = http.get(f"/studies/{busy}").json()
@@ -140,7 +153,10 @@ class Connection:
         """Close the connection (a later request opens a new one)."""
         if self.writer is not None:
             self.writer.close()
-            await self.writer.wait_closed()
+            try:
+                await self.writer.wait_closed()
+            except OSError:  # reset by the server: closed all the same
+                pass
         self.reader = self.writer = None
 
 
@@ -173,6 +189,10 @@ async def fetch(
     if status != 200:
         errors[f"{label}: HTTP {status}"] += 1
     return True
+
+
+def _shed(errors: dict[str, int]) -> int:
+    return sum(count for kind, count in errors.items() if kind.endswith("HTTP 503"))
 
 
 async def client_loop(
@@ -220,7 +240,7 @@ async def run_load(url: str, ids: dict[str, int], clients: int, seconds: float) 
 
 
 async def run_open_loop(
-    url: str, ids: dict[str, int], rate: float, seconds: float, seed: int = 0
+    url: str, ids: dict[str, int], rate: float, seconds: float, seed: int = 0, after: int = 20
 ) -> dict[str, Any]:
     """Issue ``rate`` requests per second for ``seconds`` on a schedule fixed in advance;
     return the figures (latency from each request's scheduled arrival)."""
@@ -261,6 +281,100 @@ async def run_open_loop(
         await connection.close()
     report = summarize(results, errors, wall, opened, seconds)
     report["rate"] = rate
+    report["after_burst"] = await after_burst(address, mix, after)
+    return report
+
+
+async def after_burst(address: httpx.URL, mix: list[tuple[str, str]], count: int) -> dict:
+    """``count`` requests one after the other once the burst is answered: a backlog left
+    behind shows in their latency."""
+    connection = Connection(address.host, address.port or 80)
+    latencies: list[float] = []
+    statuses: dict[int, int] = defaultdict(int)
+    try:
+        for index in range(count):
+            _, path = mix[index % len(mix)]
+            started = time.perf_counter()
+            statuses[await connection.get(API + path)] += 1
+            latencies.append(time.perf_counter() - started)
+    finally:
+        await connection.close()
+    return {"requests": count, "statuses": dict(statuses), **_percentiles(latencies)}
+
+
+async def _hold_stream(address: httpx.URL, path: str, received: list[int], index: int) -> None:
+    """Keep one event stream open, counting its progress events, until cancelled."""
+    reader, writer = await asyncio.open_connection(address.host, address.port or 80)
+    try:
+        writer.write(f"GET {path} HTTP/1.1\r\nHost: {address.host}\r\n\r\n".encode())
+        while chunk := await reader.read(65536):
+            received[index] += chunk.count(b"event: progress")
+    finally:
+        writer.close()
+
+
+async def run_streams(
+    url: str, ids: dict[str, int], streams: int, rate: float, seconds: float
+) -> dict[str, Any]:
+    """Hold ``streams`` progress streams of the busy study open while ``/healthz`` and the
+    read mix are requested at ``rate`` per second (half each); return the figures."""
+    address = httpx.URL(url)
+    mix = request_mix(ids)
+    await warm(url, mix)
+    received = [0] * streams
+    holders = [
+        asyncio.ensure_future(
+            _hold_stream(address, f"{API}/studies/{ids['busy']}/events", received, index)
+        )
+        for index in range(streams)
+    ]
+    await asyncio.sleep(3.0)  # all connected and past their first event
+    opened = sum(1 for count in received if count > 0)
+    results: dict[str, list[float]] = defaultdict(list)
+    errors: dict[str, int] = defaultdict(int)
+    rng = random.Random(0)
+    start = time.perf_counter() + 0.05
+
+    async def one(scheduled: float, label: str, path: str, probe: bool) -> None:
+        connection = Connection(address.host, address.port or 80)
+        try:
+            if probe:
+                status = await connection.get(path)
+                if status != 200:
+                    errors[f"{label}: HTTP {status}"] += 1
+            else:
+                await fetch(connection, label, path, errors)
+        except (OSError, ValueError, asyncio.IncompleteReadError) as exc:
+            errors[f"{label}: {type(exc).__name__}"] += 1
+        finally:
+            await connection.close()
+        results["GET /healthz" if probe else "reads"].append(time.perf_counter() - scheduled)
+
+    tasks = []
+    before = sum(received)
+    for index in range(int(rate * seconds)):
+        scheduled = start + index / rate
+        delay = scheduled - time.perf_counter()
+        if delay > 0:
+            await asyncio.sleep(delay)
+        probe = index % 2 == 0
+        label, path = ("GET /healthz", "/healthz") if probe else rng.choice(mix)
+        tasks.append(asyncio.ensure_future(one(scheduled, label, path, probe)))
+    await asyncio.gather(*tasks)
+    wall = time.perf_counter() - start
+    events = sum(received) - before
+    alive = sum(1 for holder in holders if not holder.done())
+    for holder in holders:
+        holder.cancel()
+    await asyncio.gather(*holders, return_exceptions=True)
+    report = summarize(results, errors, wall, streams, seconds)
+    report.update(
+        rate=rate,
+        streams=streams,
+        streams_opened=opened,
+        streams_alive_at_end=alive,
+        progress_events_per_second=events / wall,
+    )
     return report
 
 
@@ -285,7 +399,9 @@ def summarize(
         "wall_seconds": wall,
         "requests": len(every),
         "requests_per_second": len(every) / wall,
-        "errors": sum(errors.values()),
+        "errors": sum(errors.values()) - _shed(errors),
+        "shed_503": _shed(errors),
+        "answered_within_1s": sum(1 for v in every if v < 1.0) / max(1, len(every)),
         "error_kinds": dict(errors),
         "overall": _percentiles(every),
         "by_endpoint": {
@@ -304,6 +420,13 @@ def print_report(report: dict[str, Any]) -> None:
         workers += f" at --worker-nice {report['worker_nice']}"
     if report["mode"] == "open":
         load = f"open loop, {report['rate']:g} requests/s ({report['clients']} connections)"
+    elif report["mode"] == "streams":
+        load = (
+            f"{report['streams']} open progress streams of a {report['busy_runs']}-run study "
+            f"({report['streams_opened']} received events, {report['streams_alive_at_end']} "
+            f"still open at the end; {report['progress_events_per_second']:.0f} progress "
+            f"events/s in all), /healthz and reads at {report['rate']:g} requests/s"
+        )
     else:
         load = f"closed loop, {report['clients']} clients, no think time"
     print(
@@ -316,7 +439,9 @@ def print_report(report: dict[str, Any]) -> None:
     )
     print(
         f"requests {report['requests']}  ({report['requests_per_second']:.0f}/s)  errors "
-        f"{report['errors']}  API CPU per request {report['api_cpu_ms_per_request']:.2f} ms"
+        f"{report['errors']}  503 (shed) {report['shed_503']}  answered within 1 s "
+        f"{100 * report['answered_within_1s']:.2f} %  API CPU per request "
+        f"{report['api_cpu_ms_per_request']:.2f} ms"
     )
     print(
         f"latency  p50 {overall['p50_ms']:.1f} ms  p95 {overall['p95_ms']:.1f} ms  "
@@ -331,6 +456,12 @@ def print_report(report: dict[str, Any]) -> None:
         )
     for kind, count in report["error_kinds"].items():
         print(f"error: {kind} x{count}")
+    after = report.get("after_burst")
+    if after:
+        print(
+            f"after the burst: {after['requests']} sequential requests, statuses "
+            f"{after['statuses']}, p50 {after['p50_ms']:.1f} ms, max {after['max_ms']:.1f} ms"
+        )
 
 
 def api_processes(serve_pid: int, count: int) -> list[psutil.Process]:
@@ -400,7 +531,11 @@ def _load_average() -> str:
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark; return 0 (figures are reported, not judged)."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--mode", choices=("closed", "open"), default="closed")
+    parser.add_argument("--mode", choices=("closed", "open", "streams"), default="closed")
+    parser.add_argument("--streams", type=int, default=500, help="streams mode: open streams")
+    parser.add_argument(
+        "--busy-runs", type=int, default=None, help="runs of the busy study (4; streams: 40)"
+    )
     parser.add_argument("--clients", type=int, default=50, help="closed loop: clients")
     parser.add_argument("--rate", type=float, default=200.0, help="open loop: requests/s")
     parser.add_argument("--seconds", type=float, default=20.0)
@@ -440,12 +575,18 @@ def main(argv: list[str] | None = None) -> int:
             workers=2,
             args=["--api-processes", str(args.api_processes)]
             + ([] if args.worker_nice is None else ["--worker-nice", str(args.worker_nice)]),
-            env={"DRIVETUNE_API_TOKEN": ""},
+            env={
+                "DRIVETUNE_API_TOKEN": "",
+                # one client holds every stream here; a browser holds a few
+                "DRIVETUNE_SSE_MAX_STREAMS_PER_CLIENT": str(max(64, args.streams)),
+                "DRIVETUNE_SSE_MAX_STREAMS": str(max(1000, args.streams)),
+            },
         )
         url = server.start()
         log.info("server at %s; preparing studies", url)
+        busy_runs = args.busy_runs or (40 if args.mode == "streams" else 4)
         try:
-            ids = prepare(url, idle_workers=args.idle_workers)
+            ids = prepare(url, idle_workers=args.idle_workers, busy_runs=busy_runs)
             log.info("workers prepared (study %d); the load starts", ids["busy"])
             api = api_processes(server.pid, args.api_processes)
             load_before = _load_average()
@@ -454,6 +595,8 @@ def main(argv: list[str] | None = None) -> int:
             cpu_before = _cpu_seconds(api)
             if args.mode == "open":
                 report = asyncio.run(run_open_loop(url, ids, args.rate, args.seconds))
+            elif args.mode == "streams":
+                report = asyncio.run(run_streams(url, ids, args.streams, args.rate, args.seconds))
             else:
                 report = asyncio.run(run_load(url, ids, args.clients, args.seconds))
             cpu = _cpu_seconds(api) - cpu_before
@@ -463,6 +606,7 @@ def main(argv: list[str] | None = None) -> int:
                 _stop_perf(recorder, args.perf)
             report.update(
                 mode=args.mode,
+                busy_runs=busy_runs,
                 idle_workers=args.idle_workers,
                 api_processes=args.api_processes,
                 worker_nice=args.worker_nice,

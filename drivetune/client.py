@@ -58,7 +58,11 @@ class ApiClient:
         timeout: float = 30.0,
         transport: httpx.BaseTransport | None = None,
     ) -> None:
-        headers = {"Authorization": f"Bearer {token}"} if token else {}
+        # X-Requested-With: the server refuses writes without it or a JSON body (cross-site
+        # protection); a cancel has no body.
+        headers = {"X-Requested-With": "drivetune-client"}
+        if token:
+            headers["Authorization"] = f"Bearer {token}"
         self._http = httpx.Client(
             base_url=base_url.rstrip("/"), headers=headers, timeout=timeout, transport=transport
         )

@@ -83,7 +83,10 @@ def check_finite(name: str, value: Any, *, positive: bool = False, nonneg: bool 
     """
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise EngineError(f"{name}: must be a number, got {value!r}")
-    number = float(value)
+    try:
+        number = float(value)
+    except OverflowError:  # an int beyond the float range (e.g. 401 digits): not finite either
+        number = math.inf
     if not math.isfinite(number):
         raise EngineError(f"{name}: must be finite, got {value!r}")
     if positive and number <= 0.0:

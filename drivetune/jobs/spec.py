@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import unicodedata
 from typing import Annotated, Any
 
 from pydantic import (
@@ -37,6 +38,34 @@ from drivetune.jobs.settings import (
 
 MAX_SEED = 2**63 - 1
 """Largest study seed (it is stored in a signed 64-bit column)."""
+
+MAX_PROBLEM_DEPTH = 8
+"""Deepest nesting of objects and arrays in ``problem`` (the engine's problem needs 3)."""
+
+BIDI_CONTROLS = frozenset(
+    "\u061c\u200e\u200f\u202a\u202b\u202c\u202d\u202e\u2066\u2067\u2068\u2069"
+)
+"""Unicode's explicit bidirectional formatting characters: in a name they reorder what a
+reader sees around it (a "Trojan Source" label), so a name may not hold them."""
+
+
+def _depth(value: Any) -> int:
+    """Nesting depth of a JSON value (a scalar is 0), counted without recursion."""
+    deepest = 0
+    stack: list[tuple[Any, int]] = [(value, 0)]
+    while stack:
+        node, depth = stack.pop()
+        children = (
+            node.values() if isinstance(node, dict) else node if isinstance(node, list) else None
+        )
+        if children is None:
+            continue
+        deepest = max(deepest, depth + 1)
+        if deepest > MAX_PROBLEM_DEPTH:
+            break
+        stack.extend((child, depth + 1) for child in children)
+    return deepest
+
 
 JsonScalar = (
     StrictBool | StrictInt | StrictFloat | Annotated[StrictStr, Field(max_length=200)] | None
@@ -133,10 +162,27 @@ class StudySpec(BaseModel):
         structure = value.get("structure")
         if isinstance(structure, bool) or structure not in (1, 2, 3):
             raise ValueError("problem.structure must be 1, 2 or 3")
-        try:
-            json.dumps(value, allow_nan=False)
+        if _depth(value) > MAX_PROBLEM_DEPTH:
+            raise ValueError(f"problem must be nested at most {MAX_PROBLEM_DEPTH} levels deep")
+        try:  # stored as UTF-8 JSON: a lone surrogate (not text) cannot be
+            json.dumps(value, allow_nan=False, ensure_ascii=False).encode("utf-8")
         except (TypeError, ValueError) as exc:
-            raise ValueError(f"problem must be finite JSON: {exc}") from exc
+            raise ValueError(f"problem must be finite JSON text: {exc}") from exc
+        return value
+
+    @field_validator("name")
+    @classmethod
+    def _printable_name(cls, value: str | None) -> str | None:
+        if value is None:
+            return value
+        for character in value:
+            category = unicodedata.category(character)
+            if category in ("Cc", "Cs", "Zl", "Zp") or character in BIDI_CONTROLS:
+                raise ValueError(
+                    f"name must not contain control, bidirectional-formatting or line-separator "
+                    f"characters (found U+{ord(character):04X}"
+                    f"{' NUL' if character == chr(0) else ''})"
+                )
         return value
 
     @field_validator("runs")

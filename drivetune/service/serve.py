@@ -94,18 +94,47 @@ def is_loopback(host: str) -> bool:
     return bool(infos) and all(ipaddress.ip_address(info[4][0]).is_loopback for info in infos)
 
 
+MIN_TOKEN_LENGTH = 32
+"""Shortest bearer token accepted for an address other machines reach."""
+MIN_TOKEN_DISTINCT = 10
+"""Fewest distinct characters in such a token (``aaaa…`` or ``1212…`` is not a secret)."""
+
+
+def token_weakness(token: str) -> str | None:
+    """Why ``token`` is too weak to guard an address other machines reach, or None.
+
+    The bar: at least :data:`MIN_TOKEN_LENGTH` characters of which at least
+    :data:`MIN_TOKEN_DISTINCT` distinct — what ``openssl rand -hex 32`` (64 characters) or
+    ``python -c "import secrets; print(secrets.token_urlsafe(32))"`` (43) give, about 256 bits.
+    """
+    if len(token) < MIN_TOKEN_LENGTH:
+        return f"it has {len(token)} characters, fewer than {MIN_TOKEN_LENGTH}"
+    if len(set(token)) < MIN_TOKEN_DISTINCT:
+        return f"it has {len(set(token))} distinct characters, fewer than {MIN_TOKEN_DISTINCT}"
+    return None
+
+
 def check_bind_allowed(host: str, token: str | None) -> None:
-    """Refuse a non-loopback address unless writes need a token.
+    """Refuse a non-loopback address unless writes need a strong token.
 
     Raises
     ------
     ServeError
-        When ``host`` is reachable from other machines and no token is configured.
+        When ``host`` is reachable from other machines and no token is configured, or one
+        :func:`token_weakness` refuses.
     """
-    if token is None and not is_loopback(host):
+    if is_loopback(host):
+        return
+    if token is None:
         raise ServeError(
             f"--host {host}: refusing to listen on a non-loopback address without "
             "DRIVETUNE_API_TOKEN (anyone could submit studies); set a token or use 127.0.0.1"
+        )
+    weakness = token_weakness(token)
+    if weakness is not None:
+        raise ServeError(
+            f"--host {host}: DRIVETUNE_API_TOKEN is too weak for a non-loopback address: "
+            f"{weakness}; generate one with `openssl rand -hex 32`"
         )
 
 
@@ -179,7 +208,7 @@ def serve(
     import uvicorn
 
     from drivetune.service.api import create_app
-    from drivetune.service.http_protocol import head_timeout_protocol
+    from drivetune.service.http_protocol import connection_limit, head_limit_protocol
     from drivetune.service.shutdown import (
         WorkersFirstMultiprocess,
         WorkersFirstServer,
@@ -215,7 +244,12 @@ def serve(
         "access_log": options.access_log,
         "timeout_graceful_shutdown": 5,
         "lifespan": "on",
-        "http": head_timeout_protocol(service.header_timeout_seconds),
+        "http": head_limit_protocol(
+            service.header_timeout_seconds,
+            service.max_head_bytes,
+            service.max_headers,
+            connection_limit(service.max_connections),
+        ),
     }
     if options.api_processes == 1:
         app = create_app(url, job_settings=jobs, service_settings=service, tune_gc=True)
@@ -255,7 +289,9 @@ def serve(
         if supervisor.stop_requested:  # a signal may have come during start-up
             pass
         elif options.api_processes == 1:
-            WorkersFirstServer(config, workers_stopped).run(sockets=[sock])
+            WorkersFirstServer(config, workers_stopped, app.state.progress.close).run(
+                sockets=[sock]
+            )
         else:  # its own SIGINT/SIGTERM handling; returns once its children stopped
             WorkersFirstMultiprocess(config, [sock], workers_stopped).run()
     finally:

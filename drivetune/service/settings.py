@@ -9,9 +9,13 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
+from typing import Annotated
 
 from pydantic import Field, SecretStr, field_validator
-from pydantic_settings import BaseSettings, SettingsConfigDict
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+
+LOOPBACK_HOSTS = ("localhost", "127.0.0.1", "::1")
+"""The ``Host`` names the API answers by default."""
 
 
 class ServiceSettings(BaseSettings):
@@ -38,6 +42,27 @@ class ServiceSettings(BaseSettings):
     header_timeout_seconds
         Longest a request head may take to arrive in full, from the connection's first byte or
         the end of the previous response (the connection is closed beyond: slowloris).
+    max_connections
+        Open connections kept at once by one API process (503 and closed beyond); by default
+        its file-descriptor limit (``ulimit -n``) less 128.
+    max_head_bytes, max_headers
+        Largest request head (request line and headers) in bytes, and most header lines in
+        one: 431 beyond (:mod:`drivetune.service.http_protocol`).
+    allowed_hosts
+        The host names (``Host`` header, port ignored) the API answers
+        (``DRIVETUNE_ALLOWED_HOSTS``, comma-separated; ``*`` allows any); a request naming
+        another host, or none, is refused with 400, so a DNS-rebinding page cannot reach the
+        API. Writes from a browser must also come from a page of an allowed host
+        (:mod:`drivetune.service.api.cross_site`). Loopback names by default: add the names
+        clients use (``drivetune.example.org``, ``10.0.0.5``) when serving beyond loopback.
+    sse_max_streams, sse_max_streams_per_client
+        Progress streams open at once in one API process, in all and per client address: one
+        more is answered 503 with ``Retry-After``.
+    max_active_requests, request_backlog, backlog_wait_seconds
+        Load shedding (:mod:`drivetune.service.api.admission`): requests computed at once,
+        requests that may wait for one of those places, and the longest wait; a request
+        beyond the backlog, or that waited longest, is answered 503 with ``Retry-After``, and
+        one whose client left while waiting is dropped uncomputed.
     simulate_max_samples
         Largest ``POST /simulate``: samples per inertia × number of inertias.
     api_threads
@@ -84,6 +109,15 @@ class ServiceSettings(BaseSettings):
     max_body_bytes: int = Field(default=1_048_576, ge=1024, le=64 * 1_048_576)
     body_timeout_seconds: float = Field(default=30.0, gt=0.0, le=3600.0)
     header_timeout_seconds: float = Field(default=10.0, gt=0.0, le=3600.0)
+    max_connections: int | None = Field(default=None, ge=1, le=1_000_000)
+    max_head_bytes: int = Field(default=65_536, ge=1024, le=1_048_576)
+    max_headers: int = Field(default=100, ge=10, le=10_000)
+    allowed_hosts: Annotated[tuple[str, ...], NoDecode] = LOOPBACK_HOSTS
+    sse_max_streams: int = Field(default=1000, ge=1, le=100_000)
+    sse_max_streams_per_client: int = Field(default=64, ge=1, le=100_000)
+    max_active_requests: int = Field(default=32, ge=1, le=10_000)
+    request_backlog: int = Field(default=256, ge=0, le=100_000)
+    backlog_wait_seconds: float = Field(default=0.5, gt=0.0, le=60.0)
     simulate_max_samples: int = Field(default=120_000, ge=100, le=2_000_000)
     api_threads: int = Field(default=15, ge=1, le=200)
     api_db_threads: int = Field(default=2, ge=1, le=200)
@@ -99,6 +133,16 @@ class ServiceSettings(BaseSettings):
     def _empty_is_unset(cls, value: object) -> object:
         if isinstance(value, str) and not value.strip():
             return None
+        return value
+
+    @field_validator("allowed_hosts", mode="before")
+    @classmethod
+    def _host_list(cls, value: object) -> object:
+        if isinstance(value, str):
+            value = value.split(",")
+        if isinstance(value, list | tuple):
+            hosts = tuple(str(host).strip().lower().strip("[]") for host in value)
+            return tuple(host for host in hosts if host) or LOOPBACK_HOSTS  # empty: the default
         return value
 
     @property

@@ -46,15 +46,26 @@ class WorkersFirstServer(uvicorn.Server):
         The uvicorn configuration.
     stop_workers
         Stops the workers and waits for them (run in a thread; the API serves meanwhile).
+    before_http_shutdown
+        Called in the event loop once the workers stopped, before the connections close (the
+        app ends its progress streams, which would otherwise hold uvicorn's graceful wait).
     """
 
-    def __init__(self, config: uvicorn.Config, stop_workers: WorkersOnce) -> None:
+    def __init__(
+        self,
+        config: uvicorn.Config,
+        stop_workers: WorkersOnce,
+        before_http_shutdown: Callable[[], None] | None = None,
+    ) -> None:
         super().__init__(config)
         self.workers = stop_workers
+        self.before_http_shutdown = before_http_shutdown
 
     async def shutdown(self, sockets: list[socket.socket] | None = None) -> None:
         """Stop the workers, then close the listening socket and the connections."""
         await asyncio.to_thread(self.workers)
+        if self.before_http_shutdown is not None:
+            self.before_http_shutdown()
         await super().shutdown(sockets)
 
 

@@ -19,6 +19,8 @@ from drivetune.jobs.queue import JobQueue, Lease, ProgressUpdate
 from drivetune.jobs.settings import JobSettings
 
 API = "/api/v1"
+WRITE = {"X-Requested-With": "drivetune-tests"}
+"""The header that marks a bodiless write (a cancel) as not a cross-site simple request."""
 PROBLEM_JSON = "application/problem+json"
 
 #: The paper's selected run of Table 1 (run 5) for Structures 1 and 3.

@@ -10,7 +10,7 @@ from fastapi.testclient import TestClient
 from drivetune.jobs.settings import JobSettings
 from drivetune.service.api import create_app
 from drivetune.service.settings import ServiceSettings
-from tests.helpers.service import API
+from tests.helpers.service import API, WRITE
 from tests.helpers.specs import study_spec
 
 TOKEN = "s3cret-token-for-tests"
@@ -45,7 +45,7 @@ def test_writes_without_or_with_a_wrong_token_are_401(secured: TestClient) -> No
             f"{API}/studies", json=study_spec(), headers={"Authorization": f"Basic {TOKEN}"}
         )
     )
-    _unauthorized(secured.post(f"{API}/studies/1/cancel"))
+    _unauthorized(secured.post(f"{API}/studies/1/cancel", headers=WRITE))
     # authentication comes before validation: an invalid body does not reveal anything either
     _unauthorized(secured.post(f"{API}/studies", json={"nonsense": True}))
     assert secured.get(f"{API}/studies").json()["items"] == []
@@ -59,7 +59,7 @@ def test_writes_with_the_token_succeed_and_reads_need_none(secured: TestClient) 
     assert secured.get(f"{API}/studies/{study_id}").status_code == 200
     assert secured.get(f"{API}/studies/{study_id}/runs").status_code == 200
     assert secured.get("/readyz").status_code == 200
-    cancelled = secured.post(f"{API}/studies/{study_id}/cancel", headers=auth)
+    cancelled = secured.post(f"{API}/studies/{study_id}/cancel", headers={**auth, **WRITE})
     assert cancelled.status_code == 200 and cancelled.json()["status"] == "cancelled"
 
 

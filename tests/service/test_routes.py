@@ -11,7 +11,7 @@ from fastapi.testclient import TestClient
 from drivetune.engine import Problem
 from drivetune.service.api.schemas.events import EndEventData, ProgressEventData
 from drivetune.service.sse import parse_events
-from tests.helpers.service import API, claim_one, finish_runs
+from tests.helpers.service import API, WRITE, claim_one, finish_runs
 from tests.helpers.specs import study_spec
 
 PROBLEM_JSON = "application/problem+json"
@@ -87,15 +87,15 @@ def test_cancel_stops_open_runs_and_needs_an_existing_study(
     study = submit(client, study_spec(runs=3))
     finish_runs(db_url, [0.7])
     claim_one(db_url)
-    response = client.post(f"{API}/studies/{study['id']}/cancel")
+    response = client.post(f"{API}/studies/{study['id']}/cancel", headers=WRITE)
     assert response.status_code == 200
     body = response.json()
     assert body["status"] == "cancelled"
     assert body["progress"]["runs"]["cancelled"] == 2 and body["progress"]["runs"]["succeeded"] == 1
     assert body["cancel_requested_at"] is not None
-    again = client.post(f"{API}/studies/{study['id']}/cancel")
+    again = client.post(f"{API}/studies/{study['id']}/cancel", headers=WRITE)
     assert again.status_code == 200 and again.json()["status"] == "cancelled"
-    missing = client.post(f"{API}/studies/999/cancel")
+    missing = client.post(f"{API}/studies/999/cancel", headers=WRITE)
     assert missing.status_code == 404 and missing.headers["content-type"] == PROBLEM_JSON
 
 

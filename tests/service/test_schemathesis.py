@@ -28,7 +28,7 @@ from drivetune.jobs.settings import JobSettings
 from drivetune.service.api import create_app
 from drivetune.service.settings import ServiceSettings
 from tests.helpers.databases import TABLES
-from tests.helpers.service import API, claim_one, finish_runs
+from tests.helpers.service import API, WRITE, claim_one, finish_runs
 from tests.helpers.specs import study_spec
 
 pytestmark = pytest.mark.slow
@@ -111,10 +111,10 @@ SETTINGS = {
 @schema.exclude(path_regex=COMPUTING).parametrize()
 @settings(max_examples=100, **SETTINGS)
 def test_api_conforms_to_its_openapi_schema(case: schemathesis.Case, api_app: FastAPI) -> None:
-    case.call_and_validate(app=api_app, checks=CHECKS)
+    case.call_and_validate(app=api_app, headers=WRITE, checks=CHECKS)
 
 
 @schema.include(path_regex=COMPUTING).parametrize()
 @settings(max_examples=15, **SETTINGS)
 def test_computing_routes_conform_to_the_schema(case: schemathesis.Case, api_app: FastAPI) -> None:
-    case.call_and_validate(app=api_app, checks=CHECKS)
+    case.call_and_validate(app=api_app, headers=WRITE, checks=CHECKS)

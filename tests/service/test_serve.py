@@ -32,8 +32,27 @@ def test_non_loopback_addresses(host: str) -> None:
 def test_a_non_loopback_host_needs_a_token() -> None:
     with pytest.raises(ServeError, match="DRIVETUNE_API_TOKEN"):
         check_bind_allowed("0.0.0.0", None)
-    check_bind_allowed("0.0.0.0", "a-token")  # allowed with a token
+    check_bind_allowed("0.0.0.0", STRONG_TOKEN)  # allowed with a strong token
     check_bind_allowed("127.0.0.1", None)
+
+
+STRONG_TOKEN = "f3b1c9e07a5d4c2b8e6f1a0d9c7b5e3a"  # 32 hex characters, as openssl rand -hex 16
+
+
+@pytest.mark.parametrize(
+    ("token", "reason"),
+    [
+        ("x", "1 characters, fewer than 32"),
+        ("a-token", "7 characters"),
+        ("f3b1c9e07a5d4c2b8e6f1a0d9c7b5e3", "31 characters"),
+        ("ab" * 32, "2 distinct characters, fewer than 10"),
+    ],
+)
+def test_a_non_loopback_host_needs_a_strong_token(token: str, reason: str) -> None:
+    with pytest.raises(ServeError, match="too weak") as refused:
+        check_bind_allowed("0.0.0.0", token)
+    assert reason in str(refused.value)
+    check_bind_allowed("127.0.0.1", token)  # loopback: any token will do
 
 
 def test_serve_refuses_a_non_loopback_host_without_a_token(tmp_path: Path) -> None:

@@ -65,7 +65,7 @@ def test_a_body_that_never_arrives_is_answered_408_and_the_connection_closed(
 ) -> None:
     with socket.create_connection(_address(serve), timeout=10.0) as connection:
         connection.sendall(
-            f"POST {path} HTTP/1.1\r\nHost: test\r\nContent-Type: application/json\r\n"
+            f"POST {path} HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
             "Content-Length: 100\r\n\r\n{".encode()
         )
         started = time.monotonic()

@@ -15,16 +15,20 @@ from contextlib import asynccontextmanager
 from typing import Any
 
 import anyio
-from fastapi import FastAPI
+from fastapi import Depends, FastAPI
 from fastapi.openapi.utils import get_openapi
 from sqlalchemy import Engine
 
 import drivetune
 from drivetune.jobs.db import make_engine
 from drivetune.jobs.settings import JobSettings, get_settings
+from drivetune.service.api.admission import Admission
 from drivetune.service.api.compute import ComputePool
+from drivetune.service.api.cross_site import HostGuard, refuse_cross_site_writes
 from drivetune.service.api.deps import Database
 from drivetune.service.api.errors import install_problem_handlers
+from drivetune.service.api.events import ProgressHub
+from drivetune.service.api.json_body import StrictJsonBody
 from drivetune.service.api.limits import BodySizeLimit
 from drivetune.service.api.routes import (
     analysis,
@@ -41,6 +45,8 @@ from drivetune.service.api.routes import (
 )
 from drivetune.service.api.schemas.common import ProblemDetail, problem_responses
 from drivetune.service.api.schemas.events import EVENT_SCHEMAS
+from drivetune.service.api.security_headers import SecurityHeaders
+from drivetune.service.api.shutdown_signal import on_shutdown_signal
 from drivetune.service.api.views import API_PREFIX
 from drivetune.service.dashboard import install_dashboard
 from drivetune.service.settings import ServiceSettings, get_service_settings
@@ -104,6 +110,7 @@ def create_app(
     job_settings: JobSettings | None = None,
     service_settings: ServiceSettings | None = None,
     tune_gc: bool = False,
+    close_streams_on_signal: bool = False,
 ) -> FastAPI:
     """Build the API on one database.
 
@@ -120,6 +127,12 @@ def create_app(
         At start-up, tune this process's garbage collector for serving, as ``drivetune serve``
         does (:func:`tune_garbage_collector`). Off by default: it changes the whole process,
         which a test process building apps by the dozen should not have done to it.
+    close_streams_on_signal
+        End the progress streams as soon as SIGINT/SIGTERM arrive
+        (:func:`~drivetune.service.api.shutdown_signal.on_shutdown_signal`), for an API process
+        whose uvicorn server is uvicorn's own (``serve --api-processes N``'s children, which
+        the signal reaches once the workers stopped). ``serve``'s single API process ends them
+        itself once its workers stopped (:class:`~drivetune.service.shutdown.WorkersFirstServer`).
 
     Returns
     -------
@@ -133,8 +146,9 @@ def create_app(
         engine = make_engine(
             database_url or jobs.database_url,
             busy_timeout_seconds=jobs.sqlite_busy_timeout_seconds,
-            # one kept connection per thread that may hold one: no waits, no reconnects
-            pool_size=service.api_threads + 2 * service.api_db_threads,
+            # one kept connection per thread that may hold one: no waits, no reconnects (the
+            # routes', the reads' and writes', the progress feeds' and /readyz's)
+            pool_size=service.api_threads + 2 * service.api_db_threads + 2,
         )
 
     @asynccontextmanager
@@ -150,8 +164,13 @@ def create_app(
             "need a bearer token" if service.token else "are open (no DRIVETUNE_API_TOKEN)",
         )
         try:
-            yield
+            if close_streams_on_signal:
+                with on_shutdown_signal(progress.close):
+                    yield
+            else:
+                yield
         finally:
+            progress.close()
             compute.close()
             if owned:
                 engine.dispose()
@@ -166,17 +185,40 @@ def create_app(
         service.analysis_processes, service.analysis_queue, service.analysis_timeout_seconds
     )
     app.state.database = Database.on(engine, service.api_db_threads)
+    progress = ProgressHub(
+        app.state.database,
+        poll_seconds=service.sse_poll_seconds,
+        max_streams=service.sse_max_streams,
+        max_per_client=service.sse_max_streams_per_client,
+    )
+    app.state.progress = progress
     app.state.compute = compute
     app.state.job_settings = jobs
     app.state.service_settings = service
     install_problem_handlers(app)
+    # Outermost last: the security headers, the host check, load shedding, then the body's
+    # size and time limits, then its strict JSON check (which reads it through those limits).
+    app.add_middleware(StrictJsonBody)
     app.add_middleware(
         BodySizeLimit,
         max_bytes=service.max_body_bytes,
         read_timeout=service.body_timeout_seconds,
     )
+    app.add_middleware(
+        Admission,
+        max_active=service.max_active_requests,
+        backlog=service.request_backlog,
+        wait_seconds=service.backlog_wait_seconds,
+    )
+    app.add_middleware(HostGuard, allowed_hosts=service.allowed_hosts)
+    app.add_middleware(SecurityHeaders)  # on every answer, refusals included
     for module in API_ROUTERS:  # each straight onto the app: one router level less to match
-        app.include_router(module.router, prefix=API_PREFIX, responses=problem_responses(500, 503))
+        app.include_router(
+            module.router,
+            prefix=API_PREFIX,
+            dependencies=[Depends(refuse_cross_site_writes)],
+            responses=problem_responses(400, 403, 500, 503),
+        )
     install_dashboard(app)
     app.include_router(health.router, responses=problem_responses(500))
     app.openapi = lambda: _openapi(app)  # type: ignore[method-assign]
@@ -219,4 +261,4 @@ def create_app_from_environment() -> FastAPI:
 
     if not logging.getLogger().handlers:
         configure_process_logging()
-    return create_app(tune_gc=True)
+    return create_app(tune_gc=True, close_streams_on_signal=True)

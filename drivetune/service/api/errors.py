@@ -6,7 +6,6 @@ are logged with their traceback on the server and answered with a bare 500 probl
 
 from __future__ import annotations
 
-import http
 import logging
 from collections.abc import Callable, Iterable, Mapping
 from typing import Any
@@ -28,7 +27,7 @@ from drivetune.jobs.errors import (
 )
 from drivetune.optimizers.errors import OptimizerError
 from drivetune.service.api.compute import ClientGone, ComputeCrashed, PoolBusy
-from drivetune.service.api.schemas.common import PROBLEM_MEDIA_TYPE
+from drivetune.service.api.schemas.common import PROBLEM_MEDIA_TYPE, status_title
 from drivetune.service.api.simulation import SimulationTooLarge
 from drivetune.service.queries.pagination import InvalidCursor
 from drivetune.service.submission import InvalidSubmission
@@ -74,13 +73,6 @@ class ProblemJSONResponse(JSONResponse):
     media_type = PROBLEM_MEDIA_TYPE
 
 
-def _title(status: int) -> str:
-    try:
-        return http.HTTPStatus(status).phrase
-    except ValueError:
-        return "Error"
-
-
 def problem_response(
     request: Request,
     status: int,
@@ -109,7 +101,7 @@ def problem_response(
     """
     body: dict[str, Any] = {
         "type": PROBLEM_BASE + kind if kind else "about:blank",
-        "title": _title(status),
+        "title": status_title(status),
         "status": status,
         "detail": detail,
         "instance": request.url.path,
@@ -148,7 +140,7 @@ Handler = Callable[[Request, Any], ProblemJSONResponse]
 
 
 def _on_http(request: Request, exc: StarletteHTTPException) -> ProblemJSONResponse:
-    detail = exc.detail if isinstance(exc.detail, str) else _title(exc.status_code)
+    detail = exc.detail if isinstance(exc.detail, str) else status_title(exc.status_code)
     return problem_response(request, exc.status_code, detail, headers=exc.headers)
 
 

@@ -4,13 +4,14 @@ that does not arrive in time."""
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from typing import Any
 
 import anyio
 from starlette.exceptions import HTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from drivetune.service.api.schemas.common import PROBLEM_MEDIA_TYPE
+from drivetune.service.api.schemas.common import PROBLEM_MEDIA_TYPE, status_title
 
 
 class BodySizeLimit:
@@ -34,7 +35,7 @@ class BodySizeLimit:
             return
         declared = _content_length(scope)
         if declared is not None and declared > self.max_bytes:
-            await _refuse(scope, send, self.max_bytes)
+            await send_problem(scope, send, 413, _detail(self.max_bytes))
             return
         received = 0
         complete = False
@@ -78,23 +79,39 @@ def _detail(max_bytes: int) -> str:
     return f"request body larger than {max_bytes} bytes"
 
 
-async def _refuse(scope: Scope, send: Send, max_bytes: int) -> None:
+async def send_problem(
+    scope: Scope,
+    send: Send,
+    status: int,
+    detail: str,
+    headers: Mapping[str, str] | None = None,
+    *,
+    kind: str | None = None,
+    close: bool = True,
+) -> None:
+    """Answer a problem+json from ASGI middleware (outside FastAPI's exception handlers) and,
+    with ``close``, close the connection (needed when the request's body may be unread)."""
     body: dict[str, Any] = {
-        "type": "about:blank",
-        "title": "Content Too Large",
-        "status": 413,
-        "detail": _detail(max_bytes),
+        "type": f"urn:drivetune:problem:{kind}" if kind else "about:blank",
+        "title": status_title(status),
+        "status": status,
+        "detail": detail,
         "instance": scope.get("path"),
     }
     payload = json.dumps(body).encode()
+    extra = [
+        (name.lower().encode("latin-1"), value.encode("latin-1"))
+        for name, value in (headers or {}).items()
+    ]
     await send(
         {
             "type": "http.response.start",
-            "status": 413,
+            "status": status,
             "headers": [
                 (b"content-type", PROBLEM_MEDIA_TYPE.encode()),
                 (b"content-length", str(len(payload)).encode()),
-                (b"connection", b"close"),
+                *[(name, value) for name, value in extra if name != b"connection"],
+                *([(b"connection", b"close")] if close else []),
             ],
         }
     )

@@ -7,13 +7,15 @@ import logging
 from functools import lru_cache
 from pathlib import Path
 
+import anyio
 from fastapi import APIRouter
 from sqlalchemy.exc import SQLAlchemyError
 
 from drivetune.jobs import migrate
-from drivetune.service.api.deps import DatabaseDep, ServiceSettingsDep
+from drivetune.service.api.deps import Database, DatabaseDep, ServiceSettingsDep
 from drivetune.service.api.errors import ApiProblem
 from drivetune.service.api.schemas.common import Schema, problem_responses
+from drivetune.service.settings import ServiceSettings
 from drivetune.service.worker_status import read_counts
 
 log = logging.getLogger(__name__)
@@ -49,18 +51,27 @@ def _head() -> str:
     return migrate.head_revision()
 
 
+_PROBE_THREAD = anyio.CapacityLimiter(1)
+"""``/readyz``'s own thread: it never waits behind the routes' threads (nor they behind it)."""
+
+
 @router.get("/healthz", response_model=Health, summary="Liveness")
-def healthz() -> Health:
-    """Always ``ok`` while the process serves requests."""
+async def healthz() -> Health:
+    """Always ``ok`` while the process serves requests (answered in the event loop: no thread
+    or database work can hold it up)."""
     return Health(status="ok")
 
 
 @router.get(
     "/readyz", response_model=Readiness, summary="Readiness", responses=problem_responses(503)
 )
-def readyz(database: DatabaseDep, settings: ServiceSettingsDep) -> Readiness:
+async def readyz(database: DatabaseDep, settings: ServiceSettingsDep) -> Readiness:
     """``ready`` when the database answers, its migrations are current and (under ``drivetune
     serve`` with workers) a worker process is alive; else 503."""
+    return await anyio.to_thread.run_sync(_readiness, database, settings, limiter=_PROBE_THREAD)
+
+
+def _readiness(database: Database, settings: ServiceSettings) -> Readiness:
     try:
         current = migrate.is_current(database.engine)
     except SQLAlchemyError as exc:

@@ -2,11 +2,21 @@
 
 from __future__ import annotations
 
+import http
 from typing import Annotated
 
 from pydantic import BaseModel, ConfigDict, Field
 
 PROBLEM_MEDIA_TYPE = "application/problem+json"
+
+
+def status_title(status: int) -> str:
+    """The reason phrase of an HTTP status, a problem's ``title``."""
+    try:
+        return http.HTTPStatus(status).phrase
+    except ValueError:
+        return "Error"
+
 
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
 

@@ -40,7 +40,9 @@ async function request(method, path, { params, body, write = false } = {}) {
   for (const [key, value] of Object.entries(params || {})) {
     if (value !== null && value !== undefined && value !== "") url.searchParams.set(key, value);
   }
-  const headers = { Accept: "application/json" };
+  // X-Requested-With: the server refuses a write without it or a JSON body (cross-site
+  // protection; a cancel has no body).
+  const headers = { Accept: "application/json", "X-Requested-With": "drivetune-dashboard" };
   if (body !== undefined) headers["Content-Type"] = "application/json";
   if (write && token()) headers.Authorization = `Bearer ${token()}`;
   const response = await fetch(url, {
