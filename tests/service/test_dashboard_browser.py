@@ -110,6 +110,21 @@ def wait_finished(url: str, study_id: int, timeout: float = 240.0) -> dict[str, 
     raise AssertionError(f"study {study_id} did not finish within {timeout} s")
 
 
+def wait_for_true(page: Any, expression: str, arg: Any = None, timeout: float = 30.0) -> None:
+    """Poll ``expression`` (a JavaScript function of ``arg``) until it is truthy.
+
+    Playwright's ``wait_for_function`` compiles its predicate with ``eval`` inside the page,
+    which the dashboard's Content-Security-Policy (``script-src 'self'``, no ``unsafe-eval``)
+    forbids; ``evaluate`` runs through the DevTools protocol, which the policy does not govern,
+    so the pages are tested under the policy they are served with.
+    """
+    deadline = time.monotonic() + timeout
+    while not page.evaluate(expression, arg):
+        if time.monotonic() > deadline:
+            raise AssertionError(f"not true within {timeout:g} s: {expression}")
+        time.sleep(0.1)
+
+
 @dataclass
 class Server:
     url: str
@@ -182,10 +197,11 @@ class WatchedPage:
 
     def wait_for_plot(self, name: str, timeout: float = 90.0) -> dict[str, int]:
         """Wait until figure ``name`` is drawn; return its trace and point counts."""
-        self.page.wait_for_function(
+        wait_for_true(
+            self.page,
             "name => document.querySelector(`[data-plot='${name}']`)?.dataset.traces",
-            arg=name,
-            timeout=timeout * 1000,
+            name,
+            timeout,
         )
         return self.page.evaluate(
             """name => {
@@ -268,8 +284,8 @@ def test_study_view_draws_every_figure(page: WatchedPage, server: Server) -> Non
     preferred = page.page.locator("#table1 tr.preferred").get_attribute("data-run-index")
     other = next(str(i) for i in range(RUNS) if str(i) != preferred)
     page.page.locator(f"#table1 tr[data-run-index='{other}']").click()
-    page.page.wait_for_function(
-        "index => document.querySelector('#run-select').value === index", arg=other
+    wait_for_true(
+        page.page, "index => document.querySelector('#run-select').value === index", other
     )
     assert page.page.locator("#table1 tr.selected").get_attribute("data-run-index") == other
     page.assert_plots_drawn("poles", "response-fig13")
@@ -355,9 +371,10 @@ def test_analysis_view_draws_tradeoff_simulation_and_poles(page: WatchedPage) ->
     form.locator("input[name=t2_scales]").fill("1, 4")
     form.locator("input[name=ki]").fill("180")
     form.get_by_role("button", name="Simulate").click()
-    page.page.wait_for_function(
+    wait_for_true(
+        page.page,
         "() => document.querySelector(\"[data-plot='simulate-response']\").data"
-        ".some((t) => t.name === 'T2 = 4·T2n')"
+        ".some((t) => t.name === 'T2 = 4·T2n')",
     )
     assert page.wait_for_plot("simulate-response")["traces"] == 4 * 2 + 2
     page.assert_clean()
@@ -433,10 +450,11 @@ def test_live_progress_follows_a_running_study(browser: Any, server: Server) -> 
             assert len(labels) >= 3, (name, labels)
         events = int(studies_page.page.locator(row).get_attribute("data-events"))
         assert events >= 3  # the list row moved on server-sent events, not on its 5 s refresh
-        studies_page.page.wait_for_function(
+        wait_for_true(
+            studies_page.page,
             "selector => document.querySelector(selector)?.dataset.status === 'succeeded'",
-            arg=row,
-            timeout=30_000,
+            row,
+            30.0,
         )
         # once the study ended, its view reloads with every figure
         study_page.assert_plots_drawn(*STUDY_PLOTS)
@@ -513,8 +531,8 @@ def test_reproduction_view_colours_verdicts_and_shows_each_rows_figure(
     page.screenshot("reproduction")
     link = page.page.locator("#reproduction-claims tr[data-claim='fig10_s3_faster'] a.figure-link")
     link.click()
-    page.page.wait_for_function(
-        "() => document.querySelector('img.reproduction-figure')?.naturalWidth > 0"
+    wait_for_true(
+        page.page, "() => document.querySelector('img.reproduction-figure')?.naturalWidth > 0"
     )
     assert page.page.locator("#reproduction-figure").get_attribute("data-figure") == "fig10_0.05pu"
     assert page.page.locator("#reproduction-sensitivity tbody tr").count() == len(

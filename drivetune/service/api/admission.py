@@ -5,8 +5,10 @@ serve, the API queued without bound (48-60 s latencies at 200 req/s with the cor
 computing answers for clients that had long given up. Here at most ``max_active`` requests are
 in the app at once; up to ``backlog`` more wait for a place, in arrival order, for at most
 ``wait_seconds``; a request that finds the backlog full, or waited the longest allowed, is
-answered ``503`` with ``Retry-After`` at once, and a waiting request whose client disconnects
-is dropped without being computed. So every answer comes within about ``wait_seconds`` plus
+answered ``503`` with ``Retry-After`` at once (as is one whose expected wait — the requests
+ahead of it times the smoothed time a request spends in the app, over ``max_active`` — exceeds
+``wait_seconds``: it would wait in vain), and a waiting request whose client disconnects is
+dropped without being computed. So every answer comes within about ``wait_seconds`` plus
 one request's own time, and once a burst is over no backlog is left.
 
 ``/healthz``, ``/readyz`` and the progress streams (long-lived, capped by
@@ -29,6 +31,8 @@ from drivetune.service.api.limits import send_problem
 log = logging.getLogger(__name__)
 
 RETRY_AFTER_SECONDS = 1
+SMOOTHING = 0.05
+"""Weight of the newest request in the smoothed time of a request in the app."""
 QUIET_SECONDS = 10.0
 """A refusal this long after the previous one begins a new episode (and is logged)."""
 UNCOUNTED = re.compile(r"^/(healthz|readyz|api/v1/studies/[^/]+/events)$")
@@ -58,6 +62,8 @@ class Admission:
         self._active = 0
         self._waiting: deque[asyncio.Future[None]] = deque()
         self._last_refusal = -math.inf
+        self._service_seconds = 0.01
+        """Smoothed wall time of one request in the app."""
         self.shed = 0
         """Requests refused with 503 so far."""
         self.dropped = 0
@@ -73,9 +79,12 @@ class Admission:
             receive = await self._wait_for_a_place(scope, receive, send)  # type: ignore[assignment]
             if receive is None:
                 return
+        admitted = time.monotonic()
         try:
             await self.app(scope, receive, send)
         finally:
+            elapsed = time.monotonic() - admitted
+            self._service_seconds += SMOOTHING * (elapsed - self._service_seconds)
             self._release()
 
     def _release(self) -> None:
@@ -90,6 +99,13 @@ class Admission:
         """Wait for a place; return the receive channel to use, or None if answered here."""
         if len(self._waiting) >= self.backlog:
             await self._refuse(scope, send, f"the request backlog is full ({self.backlog} waiting)")
+            return None
+        # Little's law: places free up at max_active / (time a request spends in the app)
+        expected = (len(self._waiting) + 1) * self._service_seconds / self.max_active
+        if expected > self.wait_seconds:  # it would wait in vain: say so now
+            await self._refuse(
+                scope, send, f"the expected wait ({expected:.2g} s) exceeds {self.wait_seconds:g} s"
+            )
             return None
         place: asyncio.Future[None] = asyncio.get_running_loop().create_future()
         self._waiting.append(place)
