@@ -175,3 +175,31 @@ def test_connections_beyond_the_limit_are_503_and_logged_once(serve: ServeProces
     time.sleep(0.5)
     assert httpx.get(f"{serve.url}/healthz", timeout=5).status_code == 200
     assert serve.log.count("refusing connections with 503") == 1, serve.log
+
+
+def test_running_out_of_threads_is_a_503_logged_once(caplog: pytest.LogCaptureFixture) -> None:
+    from fastapi import FastAPI
+    from fastapi.testclient import TestClient
+
+    from drivetune.service.api import errors
+
+    app = FastAPI()
+    errors.install_problem_handlers(app)
+
+    @app.get("/threads")
+    async def threads() -> None:
+        raise RuntimeError("can't start new thread")
+
+    @app.get("/bug")
+    async def bug() -> None:
+        raise RuntimeError("a bug")
+
+    errors._out_of_threads[0] = False
+    with TestClient(app, raise_server_exceptions=False) as client:
+        answers = [client.get("/threads") for _ in range(3)]
+        failed = client.get("/bug")
+    for answer in answers:
+        assert answer.status_code == 503 and answer.headers["Retry-After"] == "1"
+        assert answer.json()["type"].endswith("out-of-threads")
+    assert caplog.text.count("cannot start a thread") == 1
+    assert failed.status_code == 500 and failed.json()["type"].endswith("internal")

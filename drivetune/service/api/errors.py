@@ -202,6 +202,27 @@ def _on_client_gone(request: Request, exc: ClientGone) -> ProblemJSONResponse:
     return problem_response(request, 499, str(exc), kind="client-gone")  # nobody reads it
 
 
+_out_of_threads = [False]
+"""Whether a request has found no thread to start (logged once per process)."""
+
+
+def _on_runtime(request: Request, exc: RuntimeError) -> ProblemJSONResponse:
+    # The interpreter raises a bare RuntimeError when the OS refuses a new thread (a thread
+    # or memory limit): the process is out of a resource, not broken — answer 503.
+    if "can't start new thread" not in str(exc):
+        raise exc  # on to the 500 handler, which logs it with its traceback
+    if not _out_of_threads[0]:
+        log.warning("cannot start a thread (%s); answering 503 (logged once)", exc)
+        _out_of_threads[0] = True
+    return problem_response(
+        request,
+        503,
+        "the server is out of threads; retry shortly",
+        kind="out-of-threads",
+        headers={"Retry-After": "1"},
+    )
+
+
 def _on_unexpected(request: Request, exc: Exception) -> ProblemJSONResponse:
     # The server logs the traceback (Starlette re-raises after this response); the client
     # only learns that something failed.
@@ -228,6 +249,7 @@ HANDLERS: tuple[tuple[type[Exception], Handler], ...] = (
     (PoolBusy, _on_busy),
     (ComputeCrashed, _on_crashed),
     (ClientGone, _on_client_gone),
+    (RuntimeError, _on_runtime),
     (Exception, _on_unexpected),
 )
 """Exception class → problem; the most specific class of an exception wins."""
