@@ -131,11 +131,8 @@ def serve(tmp_path: Path) -> Iterator[ServeProcess]:
             "DRIVETUNE_BACKLOG_WAIT_SECONDS": "0.2",
         },
     )
-    server.start()
-    try:
+    with server:
         yield server
-    finally:
-        server.stop()
 
 
 @pytest.mark.slow

@@ -106,11 +106,8 @@ def serve(tmp_path: Path) -> Iterator[ServeProcess]:
             "DRIVETUNE_SSE_KEEPALIVE_SECONDS": "0.5",
         },
     )
-    server.start()
-    try:
+    with server:
         yield server
-    finally:
-        server.stop()
 
 
 class _Stream:
@@ -146,26 +143,27 @@ class _Stream:
         self._stop = True
 
 
-def _submit(serve: ServeProcess) -> int:
+def _open_streams(serve: ServeProcess, count: int) -> tuple[str, list[_Stream]]:
+    """Submit a study (it stays queued: no workers) and open ``count`` streams of it."""
     created = httpx.post(f"{serve.url}{API}/studies", json=STUDY, timeout=30)
     assert created.status_code == 202, created.text
-    return int(created.json()["id"])
+    url = f"{serve.url}{API}/studies/{created.json()['id']}/events"
+    streams = [_Stream(url) for _ in range(count)]
+    for stream in streams:
+        assert stream.opened.wait(20) and stream.status == 200
+    return url, streams
 
 
 @pytest.mark.slow
 def test_stream_caps_answer_503_with_retry_after(serve: ServeProcess) -> None:
-    study_id = _submit(serve)
-    url = f"{serve.url}{API}/studies/{study_id}/events"
-    streams = [_Stream(url) for _ in range(3)]
-    for stream in streams:
-        assert stream.opened.wait(20) and stream.status == 200
+    url, streams = _open_streams(serve, 3)
     refused = httpx.get(url, timeout=10)
     assert refused.status_code == 503 and refused.headers["Retry-After"] == "5"
     assert refused.headers["content-type"].startswith(PROBLEM_JSON)
     assert "DRIVETUNE_SSE_MAX_STREAMS_PER_CLIENT" in refused.json()["detail"]
     # the reads and the probes are not affected
     assert httpx.get(f"{serve.url}/healthz", timeout=5).status_code == 200
-    assert httpx.get(f"{serve.url}{API}/studies/{study_id}", timeout=5).status_code == 200
+    assert httpx.get(url.removesuffix("/events"), timeout=5).status_code == 200
     # a closed stream frees its place
     streams[0].stop()
     deadline = time.monotonic() + 10
@@ -181,11 +179,7 @@ def test_stream_caps_answer_503_with_retry_after(serve: ServeProcess) -> None:
 
 @pytest.mark.slow
 def test_sigterm_closes_open_streams_at_once_without_tracebacks(serve: ServeProcess) -> None:
-    study_id = _submit(serve)
-    url = f"{serve.url}{API}/studies/{study_id}/events"
-    streams = [_Stream(url) for _ in range(3)]
-    for stream in streams:
-        assert stream.opened.wait(20) and stream.status == 200
+    url, streams = _open_streams(serve, 3)
     time.sleep(0.5)
     started = time.monotonic()
     assert serve.stop(signal.SIGTERM, timeout=30) == 0
