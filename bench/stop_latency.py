@@ -65,7 +65,11 @@ def cancel_once(root: Path) -> float:
         study_id = submit_and_wait_running(url, runs=2)
         time.sleep(INTO_ITERATION)
         cancelled = time.monotonic()
-        httpx.post(f"{url}{API}/studies/{study_id}/cancel", timeout=30.0).raise_for_status()
+        httpx.post(  # X-Requested-With: a bodiless write must show it is no cross-site form
+            f"{url}{API}/studies/{study_id}/cancel",
+            headers={"X-Requested-With": "bench"},
+            timeout=30.0,
+        ).raise_for_status()
         return seconds_until_idle(worker_pids(server), since=cancelled)
     finally:
         server.stop()

@@ -14,6 +14,7 @@ import httpx
 import pytest
 
 from drivetune.service.process import ServeProcess
+from tests.helpers.service import WRITE
 from tests.helpers.stopping import (
     API,
     ENV,
@@ -33,7 +34,7 @@ def test_cancel_of_the_longest_study_leaves_the_workers_idle(tmp_path: Path) -> 
         study_id = submit_and_wait_running(url, runs=2)
         time.sleep(3.0)  # well inside the first iteration
         cancelled = time.monotonic()
-        response = httpx.post(f"{url}{API}/studies/{study_id}/cancel", timeout=30.0)
+        response = httpx.post(f"{url}{API}/studies/{study_id}/cancel", headers=WRITE, timeout=30.0)
         assert response.status_code == 200
         # the iteration has minutes left; the workers stop at their next chunk. The 2 s target
         # is bench/stop_latency.py's: this machine may be shared, so only "long before the end
