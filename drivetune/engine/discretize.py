@@ -31,6 +31,41 @@ def plant_matrices(T1: float, T2: float, Tc: float) -> tuple[np.ndarray, np.ndar
     return A, B
 
 
+#: Number of states of the bench plant (:func:`bench_plant_matrices`).
+BENCH_STATES = 5
+
+
+def bench_plant_matrices(
+    T1: float, T2: float, Tc: float, Dc: float, b1: float, b2: float, Ti: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The linear part of the bench plant (MODEL.md section 13), Coulomb friction left out.
+
+    State ``[w1, w2, ms, me_applied, θ1]``, inputs ``[me_cmd, mL]``::
+
+        T1·dw1/dt = me_applied − ms − Dc·(w1 − w2) − b1·w1
+        T2·dw2/dt = ms + Dc·(w1 − w2) − mL − b2·w2
+        Tc·dms/dt = w1 − w2
+        Ti·dme_applied/dt = me_cmd − me_applied        (Ti > 0)
+        dθ1/dt = w1                                    (the motor encoder's angle, p.u.·s)
+
+    With ``Ti = 0`` the applied torque is the command: ``me_cmd`` drives ``w1`` directly and the
+    ``me_applied`` state stays zero. With every effect zero the first three rows are eq. (1).
+    """
+    A = np.zeros((BENCH_STATES, BENCH_STATES))
+    B = np.zeros((BENCH_STATES, 2))
+    A[0, 0], A[0, 1], A[0, 2] = -(Dc + b1) / T1, Dc / T1, -1.0 / T1
+    A[1, 0], A[1, 1], A[1, 2] = Dc / T2, -(Dc + b2) / T2, 1.0 / T2
+    A[2, 0], A[2, 1] = 1.0 / Tc, -1.0 / Tc
+    A[4, 0] = 1.0
+    B[1, 1] = -1.0 / T2
+    if Ti > 0.0:
+        A[0, 3] = 1.0 / T1
+        A[3, 3], B[3, 0] = -1.0 / Ti, 1.0 / Ti
+    else:
+        B[0, 0] = 1.0 / T1
+    return A, B
+
+
 def observer_matrices(T1: float, observer: Observer) -> tuple[np.ndarray, np.ndarray]:
     """Continuous observer: state ``[ŵ1, m̂s, m̂s′, m̂s″]``, inputs ``[me, w1 measured]``.
 

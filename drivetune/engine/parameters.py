@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass, fields
-from typing import Any, Literal, Self
+from typing import Any, ClassVar, Literal, Self
 
 from drivetune.engine.errors import EngineError
 
@@ -63,6 +63,14 @@ FIELD_RANGES: dict[str, tuple[float, float]] = {
     "plant.T2n": (1e-4, 100.0),
     "plant.Tc": (1e-5, 10.0),
     "plant.torque_limit": (1e-3, 100.0),
+    # The bench's imperfections (MODEL.md section 13); zero is "off".
+    "plant.Dc": (0.0, 100.0),
+    "plant.b1": (0.0, 100.0),
+    "plant.b2": (0.0, 100.0),
+    "plant.c1": (0.0, 10.0),
+    "plant.c2": (0.0, 10.0),
+    "plant.friction_width": (1e-6, 1.0),
+    "plant.Ti": (0.0, 1.0),
     "observer.xi": (1e-3, 10.0),
     "observer.omega": (1e-2, 1e4),
     "scenario.horizon": (1e-3, 1e3),
@@ -71,7 +79,13 @@ FIELD_RANGES: dict[str, tuple[float, float]] = {
     "scenario.load": (-10.0, 10.0),
     "scenario.load_time": (0.0, 1e3),
     "scenario.noise_sigma": (0.0, 1.0),
+    "scenario.encoder_pulses": (0, 10**9),
+    "scenario.rated_speed": (0.0, 1e5),
+    "scenario.delay_samples": (0, 1000),
 }
+
+#: The integer-valued fields among :data:`FIELD_RANGES`.
+INTEGER_FIELDS = frozenset({"scenario.encoder_pulses", "scenario.delay_samples"})
 
 MAX_NOISE_SEED = 2**64 - 1
 
@@ -102,13 +116,30 @@ def check_range(name: str, value: Any) -> float:
     return number
 
 
+def check_integer_range(name: str, value: Any) -> int:
+    """Return ``value`` as an int inside ``FIELD_RANGES[name]``; raise naming field and range."""
+    low, high = FIELD_RANGES[name]
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise EngineError(f"{name}: must be an integer, got {value!r}")
+    if not low <= int(value) <= high:
+        raise EngineError(f"{name}: must be an integer in [{low:g}, {high:g}], got {value!r}")
+    return int(value)
+
+
 def _check_ranges(obj: Any, prefix: str, names: tuple[str, ...]) -> None:
     for name in names:
         object.__setattr__(obj, name, check_range(f"{prefix}.{name}", getattr(obj, name)))
 
 
 class _Validated:
-    """Mixin: ``from_dict`` that rejects unknown keys, and ``to_dict``."""
+    """Mixin: ``from_dict`` that rejects unknown keys, and ``to_dict``.
+
+    ``OFF_BY_DEFAULT`` names fields that ``to_dict`` leaves out while they hold their default
+    (the bench effects of MODEL.md section 13): a field added at its default must not change the
+    canonical dict, and so the hash, of any existing problem.
+    """
+
+    OFF_BY_DEFAULT: ClassVar[tuple[str, ...]] = ()
 
     @classmethod
     def from_dict(cls, data: dict[str, Any] | None, *, where: str = "") -> Self:
@@ -123,7 +154,11 @@ class _Validated:
         return cls(**data)
 
     def to_dict(self) -> dict[str, Any]:
-        return {f.name: getattr(self, f.name) for f in fields(self)}  # type: ignore[arg-type]
+        return {
+            f.name: getattr(self, f.name)
+            for f in fields(self)  # type: ignore[arg-type]
+            if f.name not in self.OFF_BY_DEFAULT or getattr(self, f.name) != f.default
+        }
 
 
 @dataclass(frozen=True)
@@ -131,15 +166,68 @@ class Plant(_Validated):
     """Two-mass plant of eq. (1): mechanical time constants in seconds (Table 2).
 
     Load-inertia variation is a scaling of ``T2``: ``T2 = scale * T2n``.
+
+    The bench's imperfections (MODEL.md section 13), each off (zero) by default, so that eq. (1)
+    stays the default plant:
+
+    - ``Dc``: shaft damping, a torque ``Dc·(ω1 − ω2)`` (p.u. torque per p.u. speed) from the
+      motor to the load;
+    - ``b1``, ``b2``: viscous friction ``b·ω`` on the motor and on the load;
+    - ``c1``, ``c2``: Coulomb friction ``c·tanh(ω/ε)`` (p.u. torque) with the smooth sign's
+      width ``friction_width`` = ε (p.u. speed, default 0.001);
+    - ``Ti``: first-order current loop, ``Ti·dme,applied/dt = me,cmd − me,applied`` (s).
     """
+
+    OFF_BY_DEFAULT: ClassVar[tuple[str, ...]] = (
+        "Dc",
+        "b1",
+        "b2",
+        "c1",
+        "c2",
+        "friction_width",
+        "Ti",
+    )
 
     T1: float = 0.203
     T2n: float = 0.285
     Tc: float = 0.0026
     torque_limit: float = 3.0
+    Dc: float = 0.0
+    b1: float = 0.0
+    b2: float = 0.0
+    c1: float = 0.0
+    c2: float = 0.0
+    friction_width: float = 1e-3
+    Ti: float = 0.0
 
     def __post_init__(self) -> None:
-        _check_ranges(self, "plant", ("T1", "T2n", "Tc", "torque_limit"))
+        _check_ranges(
+            self,
+            "plant",
+            (
+                "T1",
+                "T2n",
+                "Tc",
+                "torque_limit",
+                "Dc",
+                "b1",
+                "b2",
+                "c1",
+                "c2",
+                "friction_width",
+                "Ti",
+            ),
+        )
+
+    @property
+    def coulomb(self) -> bool:
+        """Whether Coulomb friction acts on either mass (the plant is then nonlinear)."""
+        return self.c1 != 0.0 or self.c2 != 0.0
+
+    @property
+    def bench_effects(self) -> bool:
+        """Whether any of the bench's imperfections (MODEL.md section 13) is on."""
+        return any(getattr(self, name) != 0.0 for name in ("Dc", "b1", "b2", "c1", "c2", "Ti"))
 
     def T2(self, scale: float) -> float:
         """Load time constant at inertia ``scale`` (multiples of ``T2n``)."""
@@ -184,7 +272,17 @@ class Scenario(_Validated):
     first sample at or after ``load_time`` (it is a sampled, held input). ``noise_sigma`` is the
     standard deviation of Gaussian noise on the measured motor speed, drawn from a generator
     seeded with ``noise_seed``.
+
+    The bench's measurement and computation (MODEL.md section 13), off (zero) by default:
+
+    - ``encoder_pulses`` N and ``rated_speed`` ωN (rad/s, required with an encoder): the motor
+      speed the controller sees is the difference of two quantised positions,
+      ``(⌊θ1[k]/q⌋ − ⌊θ1[k−1]/q⌋)·q/Ts`` with ``q = 2π/(N·ωN)`` p.u.·s and ``θ1 = ∫ω1 dt``; the
+      noise is added after quantisation (the paper's bench: N = 36,000);
+    - ``delay_samples`` d: the torque computed at sample k is applied from sample k + d.
     """
+
+    OFF_BY_DEFAULT: ClassVar[tuple[str, ...]] = ("encoder_pulses", "rated_speed", "delay_samples")
 
     horizon: float = 2.0
     Ts: float = 0.5e-3
@@ -193,11 +291,24 @@ class Scenario(_Validated):
     load_time: float = 1.0
     noise_sigma: float = 0.0
     noise_seed: int = 0
+    encoder_pulses: int = 0
+    rated_speed: float = 0.0
+    delay_samples: int = 0
 
     def __post_init__(self) -> None:
         _check_ranges(
-            self, "scenario", ("horizon", "Ts", "wref", "load", "load_time", "noise_sigma")
+            self,
+            "scenario",
+            ("horizon", "Ts", "wref", "load", "load_time", "noise_sigma", "rated_speed"),
         )
+        for name in ("encoder_pulses", "delay_samples"):
+            object.__setattr__(
+                self, name, check_integer_range(f"scenario.{name}", getattr(self, name))
+            )
+        if self.encoder_pulses and self.rated_speed == 0.0:
+            raise EngineError(
+                "scenario.rated_speed: required (> 0 rad/s) with scenario.encoder_pulses"
+            )
         if (
             isinstance(self.noise_seed, bool)
             or not isinstance(self.noise_seed, int)
@@ -218,6 +329,18 @@ class Scenario(_Validated):
     def steps(self) -> int:
         """Number of samples N in the horizon (:func:`sample_count`)."""
         return sample_count(self.horizon, self.Ts)
+
+    @property
+    def encoder_quantum(self) -> float:
+        """The encoder's position step q = 2π/(N·ωN) in p.u.·s, or 0.0 without an encoder."""
+        if not self.encoder_pulses:
+            return 0.0
+        return 2.0 * math.pi / (self.encoder_pulses * self.rated_speed)
+
+    @property
+    def bench_effects(self) -> bool:
+        """Whether the encoder or the computation delay (MODEL.md section 13) is on."""
+        return self.encoder_pulses != 0 or self.delay_samples != 0
 
     @property
     def load_step_index(self) -> int:

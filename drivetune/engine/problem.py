@@ -31,6 +31,7 @@ from drivetune.engine.parameters import (
 )
 from drivetune.engine.simulation import (
     LoopOptions,
+    bench_effects,
     check_scales,
     gain_matrix,
     linear_stability,
@@ -127,6 +128,11 @@ class Problem:
             raise EngineError(f"tail_fraction: must be below 1, got {self.tail_fraction!r}")
         object.__setattr__(self, "tail_fraction", tail)
         LoopOptions(self.delay, self.ideal_feedback)  # validates both
+        if self.ideal_feedback and self.bench_effects:
+            raise EngineError(
+                "ideal_feedback: not available with the bench's imperfections (MODEL.md section "
+                "13: plant.Dc, b1, b2, c1, c2, Ti, scenario.encoder_pulses, delay_samples)"
+            )
         if structure != 3:  # only Structure 3 has F(s): equal problems must hash equal
             object.__setattr__(self, "delay", "lag")
         self._check_runnable()
@@ -176,6 +182,13 @@ class Problem:
     def bounds_array(self) -> np.ndarray:
         """The search box as a ``(d, 2)`` array of ``[lo, hi]`` rows."""
         return np.array([[lo, hi] for _, lo, hi in self.bounds], dtype=np.float64)
+
+    @property
+    def bench_effects(self) -> bool:
+        """Whether any of the bench's imperfections (MODEL.md section 13) is on: the loop then
+        runs in :mod:`.bench_kernel`, without the linear growth test (its loop is not eq. (1)'s
+        and, with friction or an encoder, not linear)."""
+        return bench_effects(self.plant, self.scenario)
 
     @property
     def options(self) -> LoopOptions:
@@ -310,6 +323,8 @@ class Problem:
         finite = np.isfinite(raw)
         tested = np.flatnonzero(simulated_ok)
         grows = np.zeros(X.shape[0], dtype=np.bool_)
+        if self.bench_effects:  # the growth test is of eq. (1)'s linear loop
+            tested = tested[:0]
         grows[tested] = ~linear_stability(
             self.structure,
             X[tested],

@@ -12,10 +12,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drivetune.engine import kernels
+from drivetune.engine import bench_kernel, kernels
 from drivetune.engine.blocks import block_ranges, check_block, check_threads, run_blocks
 from drivetune.engine.byte_cache import byte_bounded_cache
-from drivetune.engine.discretize import discrete_observer, plant_matrices, zoh
+from drivetune.engine.discretize import (
+    bench_plant_matrices,
+    discrete_observer,
+    plant_matrices,
+    zoh,
+)
 from drivetune.engine.errors import EngineError
 from drivetune.engine.linear import linearly_stable
 from drivetune.engine.parameters import (
@@ -52,6 +57,18 @@ class BatchOutput:
     peak_speed: np.ndarray  # (M, n)
     tail_torque: np.ndarray  # (M, n)
     record: np.ndarray | None  # (5, M, n, N) when recorded
+    #: (3, M, n) per-lane |wr − w2|, |w1 − w2|, |me − mL| sums (the bench kernel only)
+    lane_terms: np.ndarray | None = None
+
+
+#: RK4 steps per sample with Coulomb friction (chosen by ``bench/realism.py``'s measurement
+#: against solve_ivp; MODEL.md section 13).
+COULOMB_SUBSTEPS = 4
+
+
+def bench_effects(plant: Plant, scenario: Scenario) -> bool:
+    """Whether the loop runs with any of the bench's imperfections (MODEL.md section 13)."""
+    return plant.bench_effects or scenario.bench_effects
 
 
 def gain_matrix(
@@ -149,6 +166,30 @@ def loop_matrices(
     return np.array(phis), np.array(gams), inv_t2, obs_a, obs_b
 
 
+@byte_bounded_cache(LOOP_MATRICES_CACHE_BYTES)
+def bench_matrices(
+    plant: Plant, Ts: float, scales: tuple[float, ...], substeps: int
+) -> tuple[np.ndarray, ...]:
+    """The linear bench plant per inertia, stepped exactly (cached): ``(Φ, Γ)`` over ``Ts``,
+    over ``h = Ts/substeps`` and over ``h/2`` (six ``(M, 5, ·)`` arrays), and the Coulomb
+    coefficients ``c1/T1``, ``c2/T2`` per inertia."""
+    continuous = [
+        bench_plant_matrices(
+            plant.T1, plant.T2(scale), plant.Tc, plant.Dc, plant.b1, plant.b2, plant.Ti
+        )
+        for scale in scales
+    ]
+    stacked: list[np.ndarray] = []
+    for length in (Ts, Ts / substeps, Ts / (2 * substeps)):
+        steps = [zoh(A, B, length) for A, B in continuous]
+        stacked += [np.array([phi for phi, _ in steps]), np.array([gam for _, gam in steps])]
+    return (
+        *stacked,
+        np.array([plant.c1 / plant.T1 for _ in scales]),
+        np.array([plant.c2 / plant.T2(scale) for scale in scales]),
+    )
+
+
 def check_scales(scales: Sequence[float], name: str = "t2_scale") -> tuple[float, ...]:
     """Validate inertia scales (multiples of T2n): finite and > 0, at least one."""
     values = tuple(check_finite(name, s, positive=True) for s in scales)
@@ -202,6 +243,21 @@ def run_batch(
     """
     threads = check_threads(threads)
     block = check_block(block)
+    if bench_effects(plant, scenario):
+        return _run_bench_batch(
+            structure,
+            X,
+            plant=plant,
+            observer=observer,
+            scenario=scenario,
+            scales=scales,
+            options=options,
+            squared=squared,
+            tail_fraction=tail_fraction,
+            record=record,
+            threads=threads,
+            block=block,
+        )
     phi, gam, inv_t2, obs_a, obs_b = loop_matrices(plant, observer, scenario.Ts, scales)
     ctrl, delay_steps = controller_coefficients(
         structure, X, scenario.Ts, options.delay if structure == 3 else "lag"
@@ -255,6 +311,100 @@ def run_batch(
 
     run_blocks(run, block_ranges(n, block, threads), threads)
     return BatchOutput(sums.T, peak_speed, tail_torque, recorded)
+
+
+def _run_bench_batch(
+    structure: int,
+    X: np.ndarray,
+    *,
+    plant: Plant,
+    observer: Observer,
+    scenario: Scenario,
+    scales: tuple[float, ...],
+    options: LoopOptions,
+    squared: bool,
+    tail_fraction: float,
+    record: bool,
+    threads: int,
+    block: int,
+    coulomb_substeps: int = COULOMB_SUBSTEPS,
+) -> BatchOutput:
+    """:func:`run_batch` through :func:`.bench_kernel.bench_loop` (an effect is on).
+
+    ``coulomb_substeps`` is for the scheme's measurement (``bench/realism.py``) only.
+    """
+    if options.ideal_feedback:
+        raise EngineError(
+            "ideal_feedback: not available with the bench's imperfections (plant.Dc, b1, b2, "
+            "c1, c2, Ti, scenario.encoder_pulses, delay_samples); it feeds eq. (1)'s true states"
+        )
+    phi, gam, sub_phi, sub_gam, half_phi, half_gam, coulomb_motor, coulomb_load = bench_matrices(
+        plant, scenario.Ts, scales, coulomb_substeps
+    )
+    _, _, _, obs_a, obs_b = loop_matrices(plant, observer, scenario.Ts, scales)
+    ctrl, delay_steps = controller_coefficients(
+        structure, X, scenario.Ts, options.delay if structure == 3 else "lag"
+    )
+    wref, load, noise = scenario_signals(scenario, len(scales))
+    n, M, N = X.shape[0], len(scales), scenario.steps
+    sums = np.zeros((kernels.N_TERMS, n))
+    lane_terms = np.zeros((bench_kernel.N_LANE_TERMS, M, n))
+    peak_speed = np.zeros((M, n))
+    tail_torque = np.zeros((M, n))
+    recorded = np.zeros((kernels.N_RECORDED, M, n, N)) if record else None
+    tail_start = int(math.floor(N * (1.0 - tail_fraction)))
+
+    def run(start: int, stop: int) -> None:
+        size = stop - start
+        block_sums = np.zeros((kernels.N_TERMS, size))
+        block_lanes = np.zeros((bench_kernel.N_LANE_TERMS, M, size))
+        block_peak = np.zeros((M, size))
+        block_tail = np.zeros((M, size))
+        block_record = np.zeros((kernels.N_RECORDED, M, size, N) if record else (1, 1, 1, 1))
+        bench_kernel.bench_loop(
+            np.ascontiguousarray(ctrl[:, start:stop]),
+            np.ascontiguousarray(delay_steps[start:stop]),
+            phi,
+            gam,
+            sub_phi,
+            sub_gam,
+            half_phi,
+            half_gam,
+            coulomb_motor,
+            coulomb_load,
+            1.0 / plant.friction_width,
+            obs_a,
+            obs_b,
+            wref,
+            load,
+            noise,
+            scenario.Ts,
+            scenario.encoder_quantum,
+            scenario.delay_samples,
+            plant.torque_limit,
+            structure == 3 and options.delay == "transport",
+            structure != 1,
+            plant.Ti > 0.0,
+            plant.coulomb,
+            coulomb_substeps,
+            squared,
+            tail_start,
+            block_sums,
+            block_lanes,
+            block_peak,
+            block_tail,
+            block_record,
+            record,
+        )
+        sums[:, start:stop] = block_sums
+        lane_terms[:, :, start:stop] = block_lanes
+        peak_speed[:, start:stop] = block_peak
+        tail_torque[:, start:stop] = block_tail
+        if recorded is not None:
+            recorded[:, :, start:stop] = block_record
+
+    run_blocks(run, block_ranges(n, block, threads), threads)
+    return BatchOutput(sums.T, peak_speed, tail_torque, recorded, lane_terms)
 
 
 def linear_stability(

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from drivetune.engine.parameters import Scenario
+from drivetune.engine.parameters import Plant, Scenario
 from drivetune.engine.problem import Problem
 from drivetune.engine.simulation import LoopOptions, simulate
 from drivetune.engine.stability import stability_sweep
@@ -26,6 +26,17 @@ from tests.engine._cases import PP1, PP2, s1, s3
 #: interpreted in seconds.
 TINY = Scenario(horizon=0.02, Ts=0.5e-3, load_time=0.01)
 TINY_NOISY = Scenario(horizon=0.02, Ts=0.5e-3, load_time=0.01, noise_sigma=0.01, noise_seed=3)
+#: The bench kernel's measurement paths: encoder, computation delay and noise.
+TINY_BENCH = Scenario(
+    horizon=0.02,
+    Ts=0.5e-3,
+    load_time=0.01,
+    noise_sigma=0.01,
+    noise_seed=3,
+    encoder_pulses=36_000,
+    rated_speed=157.08,
+    delay_samples=1,
+)
 
 
 def _candidates(structure: int) -> np.ndarray:
@@ -52,6 +63,19 @@ def kernel_paths() -> dict[str, Any]:
         ("s3-transport", Problem(structure=3, scenario=TINY, delay="transport")),
         ("s3-no-tail", Problem(structure=3, scenario=TINY, tail_fraction=0.0)),
         ("s1-tight", Problem(structure=1, scenario=TINY, divergence_limit=0.5)),
+        ("bench-s1-coulomb", Problem(structure=1, plant=Plant(c1=0.05, c2=0.02), scenario=TINY)),
+        ("bench-s2-damping", Problem(structure=2, plant=Plant(Dc=0.05, b2=0.01), scenario=TINY)),
+        (
+            "bench-s3-transport-squared",
+            Problem(
+                structure=3,
+                plant=Plant(Ti=5e-4),
+                scenario=TINY_BENCH,
+                delay="transport",
+                error="squared",
+            ),
+        ),
+        ("bench-s3-lag", Problem(structure=3, scenario=TINY_BENCH, tail_fraction=0.0)),
     ]
     for label, problem in cases:
         scored = problem.evaluate(_candidates(problem.structure))
@@ -71,6 +95,11 @@ def kernel_paths() -> dict[str, Any]:
         "omega_load": simulate(
             1, PP1, scenario=TINY, options=LoopOptions(ideal_feedback=True)
         ).omega_load.tolist()
+    }
+    results["simulate-bench"] = {
+        "torque_motor": simulate(
+            1, s1(5), plant=Plant(c1=0.05, Ti=5e-4), scenario=TINY_BENCH
+        ).torque_motor.tolist()
     }
     for label, td in (("sweep-transport", 0.203), ("sweep-transport-0", 1e-5)):
         sweep = stability_sweep(3, {**s3(5), "td": td}, t2_scales=(1.0,), delay="transport")
