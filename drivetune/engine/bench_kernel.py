@@ -22,7 +22,8 @@ candidates), same controller (:func:`.kernels._torque`) and observer, plus:
   (``me_applied``, or the delayed command without a current loop); the tail test for a
   saturated loop watches the command, which is what saturates;
 - besides eq. (23)'s six terms over lanes 0 and 1, every lane accumulates the three terms a
-  single plant measures, ``|ωr − ω2|``, ``|ω1 − ω2|``, ``|me − mL|`` (``lane_terms``).
+  single plant measures, ``|ωr − ω2|``, ``|ω1 − ω2|``, ``|me − mL|`` (``lane_sums``), and the
+  limits' statistics (``lane_stats``), always (the default kernel only when asked).
 """
 
 from __future__ import annotations
@@ -32,10 +33,17 @@ import math
 import numpy as np
 from numba import njit
 
-from drivetune.engine.kernels import FLOAT_FLAGS, PEAK_STRIDE, _larger, _torque
-
-#: Per-lane accumulated terms (``lane_terms`` rows): tracking, torsion, effort.
-N_LANE_TERMS = 3
+from drivetune.engine.kernels import (
+    FLOAT_FLAGS,
+    N_LANE_STATS,
+    N_LANE_TERMS,
+    PEAK_STRIDE,
+    _error,
+    _lane_step,
+    _larger,
+    _torque,
+    lane_rows,
+)
 
 
 @njit(cache=True, nogil=True, fastmath=FLOAT_FLAGS)
@@ -67,8 +75,11 @@ def bench_loop(
     substeps,  # Lawson RK4 steps per sample
     squared,  # bool: squared instead of absolute errors
     tail_start,
+    settle_end,  # the load step's sample: overshoot and settling are measured before it
+    band,  # half-width of the settling band (p.u.)
     sums,  # out (6, n): eq. (23)'s terms over lanes 0 (nominal) and 1 (robust)
-    lane_terms,  # out (3, M, n): |wr − w2|, |w1 − w2|, |me − mL| per lane
+    lane_sums,  # out (3, M, n): |wr − w2|, |w1 − w2|, |me − mL| per lane
+    lane_stats,  # out (5, M, n): the limits' statistics per lane (kernels.STAT_*)
     peak_speed,  # out (M, n)
     tail_torque,  # out (M, n): max |me_cmd| over the tail window
     record,  # out (5, M, n, N) when do_record
@@ -87,9 +98,15 @@ def bench_loop(
     count_prev = np.zeros((M, n))  # encoder count at the previous sample
     dms_history = np.zeros((M, n, int(delay_steps.max()) + 1 if transport else 1))
     commands = np.zeros((M, n, command_delay + 1))
-    sampled = np.zeros((2, M, n))  # w1, w2 at t_k, for the cross terms
+    L = M * n
+    sampled = np.zeros((4, M, n))  # w1, w2, ms, me_applied at t_k
+    SW1, SW2 = sampled[0].reshape(L), sampled[1].reshape(L)
+    SMS, SME = sampled[2].reshape(L), sampled[3].reshape(L)
     cross = np.zeros((2, n))
-    per_lane = np.zeros((N_LANE_TERMS, M, n))
+    lanes = np.zeros((N_LANE_TERMS, L))
+    stats = np.zeros((N_LANE_STATS, L))
+    rows = lane_rows(lanes, stats)
+    saturated = torque_limit * (1.0 - 1e-12)
     peak = np.zeros((M, n))
     tail = np.zeros((M, n))
     x = np.zeros(S)
@@ -135,6 +152,8 @@ def bench_loop(
                 applied[m, i] = state[m, i, 3] if current_loop else u
                 sampled[0, m, i] = w1
                 sampled[1, m, i] = state[m, i, 1]
+                sampled[2, m, i] = state[m, i, 2]
+                sampled[3, m, i] = applied[m, i]
                 if k % PEAK_STRIDE == 0:
                     peak[m, i] = _larger(peak[m, i], abs(w1) + abs(state[m, i, 1]))
                 if k >= tail_start:
@@ -145,9 +164,6 @@ def bench_loop(
                     record[2, m, i, k] = applied[m, i]
                     record[3, m, i, k] = state[m, i, 2]
                     record[4, m, i, k] = obs[m, i, 1]
-                per_lane[0, m, i] += _error(wr - state[m, i, 1], squared)
-                per_lane[1, m, i] += _error(w1 - state[m, i, 1], squared)
-                per_lane[2, m, i] += _error(applied[m, i] - ml, squared)
                 # 4. observer (eq. 17), inputs held: the command and the measured speed
                 o0, o1, o2, o3 = obs[m, i, 0], obs[m, i, 1], obs[m, i, 2], obs[m, i, 3]
                 for r in range(4):
@@ -169,11 +185,15 @@ def bench_loop(
                     _affine(phi[m], gam[m], x, u, ml, tmp)
                     for r in range(S):
                         state[m, i, r] = tmp[r]
-        # eq. (23)'s cross terms: lane 0 nominal against lane 1 robust, at the same sample
+        # every lane's terms and statistics, and eq. (23)'s cross terms (lane 0 nominal
+        # against lane 1 robust), from the samples at t_k
+        _lane_step(rows, SW1, SW2, SMS, SME, wr, ml, k < settle_end, band, k + 1.0, saturated,
+                   squared)  # fmt: skip
         if M > 1:
             for i in range(n):
                 cross[0, i] += _error(sampled[0, 0, i] - sampled[0, 1, i], squared)
                 cross[1, i] += _error(sampled[1, 0, i] - sampled[1, 1, i], squared)
+    per_lane = lanes.reshape((N_LANE_TERMS, M, n))
     # in ObjectiveWeights order: tracking, torsion, robust motor, robust load, the two efforts
     sums[0, :] = per_lane[0, 0]
     sums[1, :] = per_lane[1, 0]
@@ -182,15 +202,10 @@ def bench_loop(
     sums[4, :] = per_lane[2, 0]
     if M > 1:
         sums[5, :] = per_lane[2, 1]
-    lane_terms[:, :, :] = per_lane
+    lane_sums[:, :, :] = per_lane
+    lane_stats[:, :, :] = stats.reshape((N_LANE_STATS, M, n))
     peak_speed[:, :] = peak
     tail_torque[:, :] = tail
-
-
-@njit(cache=True, inline="always", fastmath=FLOAT_FLAGS)
-def _error(value, squared):
-    """One sample's error term: ``value²`` or ``|value|``."""
-    return value * value if squared else abs(value)
 
 
 @njit(cache=True, inline="always", fastmath=FLOAT_FLAGS)

@@ -37,6 +37,10 @@ class GainEvaluation:
         Metrics (MODEL.md §8) at each inertia of :data:`METRIC_INERTIAS`, keyed by its label.
     stability
         The stability sweep over :data:`SWEEP_SCALES` (Fig. 9, MODEL.md §10).
+    limits
+        With the problem's limits: each limit's worst value over the scenarios, its bound and
+        margin, the total normalised violation and ``feasible`` (1.0/0.0)
+        (:meth:`drivetune.engine.limits.LimitValues.of`); None without limits.
     """
 
     gains: dict[str, float]
@@ -44,16 +48,21 @@ class GainEvaluation:
     stable: bool
     metrics: dict[str, Metrics]
     stability: StabilitySweep
+    limits: Metrics | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-safe form: ``{"gains", "J", "stable", "metrics", "stability"}``."""
-        return {
+        """JSON-safe form: ``{"gains", "J", "stable", "metrics", "stability"}`` and, with
+        limits, ``"limits"``."""
+        out: dict[str, Any] = {
             "gains": dict(self.gains),
             "J": self.J,
             "stable": self.stable,
             "metrics": {label: dict(m) for label, m in self.metrics.items()},
             "stability": self.stability.to_dict(),
         }
+        if self.limits is not None:
+            out["limits"] = dict(self.limits)
+        return out
 
 
 def metrics_by_inertia(response: Response, labels: Sequence[str]) -> dict[str, Metrics]:
@@ -92,6 +101,11 @@ def evaluate_gains(problem: Problem, x: np.ndarray | Sequence[float]) -> GainEva
         gains=gains,
         J=float(scored.J[0]),
         stable=bool(scored.stable[0]),
+        limits=(
+            None
+            if scored.limits is None or problem.limits is None
+            else dict(scored.limits.of(problem.limits, 0))
+        ),
         metrics=metrics_by_inertia(response, tuple(METRIC_INERTIAS)),
         stability=stability_sweep(
             problem.structure,

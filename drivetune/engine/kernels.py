@@ -46,6 +46,14 @@ REC_W1, REC_W2, REC_ME, REC_MS, REC_MS_HAT = 0, 1, 2, 3, 4
 N_RECORDED = 5
 #: Number of accumulated objective terms (eq. 23, in ObjectiveWeights order).
 N_TERMS = 6
+#: Per-lane accumulated terms (``lane_sums`` rows, a scenario set's score): |ωr − ω2|,
+#: |ω1 − ω2|, |me − mL| (or their squares).
+N_LANE_TERMS = 3
+#: Per-lane statistics (``lane_stats`` rows) of the limits: peak |me|, peak |ms|, max ω2 before
+#: the load step, the index after the last sample before it outside the settling band, and the
+#: number of samples with the torque at its limit.
+STAT_TORQUE, STAT_SHAFT, STAT_MAX_W2, STAT_SETTLED, STAT_AT_LIMIT = 0, 1, 2, 3, 4
+N_LANE_STATS = 5
 #: The speeds are checked against the divergence limit every this many samples (a diverging run
 #: grows over many samples; checking each one would cost a pass over all lanes per sample).
 PEAK_STRIDE = 8
@@ -107,6 +115,11 @@ def closed_loop(
     tail_torque,  # out (M, n): max |me| over the tail window
     record,  # out (5, M, n, N) when do_record, else any 4-D array
     do_record,
+    per_lane,  # bool: accumulate lane_sums and lane_stats (scenario sets, limits)
+    settle_end,  # the load step's sample: overshoot and settling are measured before it
+    band,  # half-width of the settling band (p.u.)
+    lane_sums,  # out (3, M, n) when per_lane
+    lane_stats,  # out (5, M, n) when per_lane
 ):
     n = ctrl.shape[1]
     M = phi.shape[0]
@@ -139,7 +152,7 @@ def closed_loop(
     measured = np.zeros((M, n))  # w1 + noise
     dms_ideal = np.zeros((M, n))
     ddms_ideal = np.zeros((M, n))
-    X1, X2, ME = x1.reshape(L), x2.reshape(L), me_state.reshape(L)
+    X1, X2, X3, ME = x1.reshape(L), x2.reshape(L), x3.reshape(L), me_state.reshape(L)
     noisy = np.any(noise != 0.0)
     W1M = measured.reshape(L) if noisy else X1  # without noise the measurement is w1 itself
     if ideal:
@@ -160,6 +173,10 @@ def closed_loop(
     robust = 1 if M > 1 else 0  # the robust inertia's rows (unused with one inertia)
     S0, S1, S2, S3, S4, S5 = terms[0], terms[1], terms[2], terms[3], terms[4], terms[5]
     W1, W2, MN, V1, V2, MR = x1[0], x2[0], me_state[0], x1[robust], x2[robust], me_state[robust]
+    lanes = np.zeros((N_LANE_TERMS, L) if per_lane else (N_LANE_TERMS, 1))
+    stats = np.zeros((N_LANE_STATS, L) if per_lane else (N_LANE_STATS, 1))
+    rows = lane_rows(lanes, stats)
+    saturated = torque_limit * (1.0 - 1e-12)
 
     a00, a01, a02, a03 = obs_a[0, 0], obs_a[0, 1], obs_a[0, 2], obs_a[0, 3]
     a10, a11, a12, a13 = obs_a[1, 0], obs_a[1, 1], obs_a[1, 2], obs_a[1, 3]
@@ -245,6 +262,9 @@ def closed_loop(
                 S0[i] += abs(wr - w2)
                 S1[i] += abs(w1 - w2)
                 S4[i] += abs(me - ml)
+        if per_lane:
+            _lane_step(rows, X1, X2, X3, ME, wr, ml, k < settle_end, band, k + 1.0, saturated,
+                       squared)  # fmt: skip
         # 5. observer (eq. 17) and plant (eq. 1) over one held sample
         for j in range(L):  # column by column: four sums live, one input at a time
             e1 = o1[j]
@@ -284,6 +304,55 @@ def closed_loop(
     sums[:, :] = terms
     peak_speed[:, :] = peak
     tail_torque[:, :] = tail
+    if per_lane:
+        lane_sums[:, :, :] = lanes.reshape((N_LANE_TERMS, M, n))
+        lane_stats[:, :, :] = stats.reshape((N_LANE_STATS, M, n))
+
+
+@njit(cache=True, inline="always", fastmath=FLOAT_FLAGS)
+def _lane_step(rows, X1, X2, X3, ME, wr, ml, before_step, band, after, saturated, squared):
+    """One sample's per-lane terms and limit statistics (every lane ``j`` of the flat views).
+
+    ``rows`` holds the 1-D views (made once, outside the sample loop) of the three terms and
+    the five statistics (``STAT_*`` order); ``ME`` is the torque applied over the sample. The
+    statistics are those of :func:`drivetune.engine.metrics.response_metrics`, accumulated
+    instead of recorded (``after`` = k + 1, the settling index while ``before_step``). One
+    branch-free loop per group, so that each vectorises (``x + 0.0`` as in the main loop).
+    """
+    T0, T1, T2, TORQUE, SHAFT, MAXW, SETTLED, AT = rows
+    if squared:
+        for j in range(X1.shape[0]):
+            T0[j] += (wr - X2[j]) * (wr - X2[j])
+            T1[j] += (X1[j] - X2[j]) * (X1[j] - X2[j])
+            T2[j] += (ME[j] - ml) * (ME[j] - ml)
+    else:
+        for j in range(X1.shape[0]):
+            T0[j] += abs(wr - X2[j])
+            T1[j] += abs(X1[j] - X2[j])
+            T2[j] += abs(ME[j] - ml)
+    for j in range(X1.shape[0]):
+        TORQUE[j] = _larger(TORQUE[j] + 0.0, abs(ME[j]))
+        SHAFT[j] = _larger(SHAFT[j] + 0.0, abs(X3[j]))
+        AT[j] += 1.0 if abs(ME[j]) >= saturated else 0.0
+    if before_step:
+        for j in range(X1.shape[0]):
+            w2 = X2[j]
+            MAXW[j] = _larger(MAXW[j] + 0.0, w2)
+            SETTLED[j] = after if abs(wr - w2) > band else SETTLED[j] + 0.0
+
+
+@njit(cache=True)
+def lane_rows(lanes, stats):
+    """The 1-D views :func:`_lane_step` takes; the max-ω2 row starts at −inf."""
+    stats[STAT_MAX_W2, :] = -np.inf
+    return (lanes[0], lanes[1], lanes[2], stats[STAT_TORQUE], stats[STAT_SHAFT],
+            stats[STAT_MAX_W2], stats[STAT_SETTLED], stats[STAT_AT_LIMIT])  # fmt: skip
+
+
+@njit(cache=True, inline="always", fastmath=FLOAT_FLAGS)
+def _error(value, squared):
+    """One sample's error term: ``value²`` or ``|value|``."""
+    return value * value if squared else abs(value)
 
 
 @njit(cache=True, inline="always", fastmath=FLOAT_FLAGS)

@@ -11,12 +11,14 @@ import hashlib
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from typing import Any, Literal
 
 import numpy as np
 
 from drivetune.engine import kernels
 from drivetune.engine.errors import EngineError
+from drivetune.engine.limits import Limits, LimitValues, lane_min_damping, limit_values
 from drivetune.engine.linear import MAX_LOOP_STATES
 from drivetune.engine.parameters import (
     DEFAULT_BOUNDS,
@@ -29,11 +31,16 @@ from drivetune.engine.parameters import (
     check_finite,
     check_structure,
 )
+from drivetune.engine.scenario_set import ScenarioSet
 from drivetune.engine.simulation import (
+    BatchOutput,
+    Lanes,
     LoopOptions,
     bench_effects,
     check_scales,
+    controller_coefficients,
     gain_matrix,
+    lane_matrices,
     linear_stability,
     loop_matrices,
     run_batch,
@@ -56,15 +63,22 @@ _FIELDS = (
     "penalty",
     "divergence_limit",
     "tail_fraction",
+    "scenarios",
+    "limits",
 )
+#: The plant fields a scenario set may vary, by axis name.
+_PLANT_AXES = {"plant.Tc": "Tc", "plant.Dc": "Dc", "plant.b1": "b1", "plant.b2": "b2",
+               "plant.c1": "c1", "plant.c2": "c2"}  # fmt: skip
 
 
 @dataclass(frozen=True)
 class Scores:
-    """Scores of a batch: ``J`` (n,), always finite, and ``stable`` (n,) flags."""
+    """Scores of a batch: ``J`` (n,), always finite, and ``stable`` (n,) flags; with limits,
+    each limit's worst value over the scenarios, its margin and the total violation."""
 
     J: np.ndarray
     stable: np.ndarray
+    limits: LimitValues | None = None
 
 
 @dataclass(frozen=True)
@@ -90,6 +104,12 @@ class Problem:
     tail_fraction : float
         A run whose torque still touches the limit in this final fraction of the horizon is
         flagged unstable (a limit cycle held by saturation).
+    scenarios : ScenarioSet, optional
+        Score over a set of plants instead of eq. (23)'s pair (:mod:`.scenario_set`); with
+        ``"aggregate": "paper"`` the set's inertia pair replaces ``inertia``.
+    limits : Limits, optional
+        Limits evaluated over every scenario (:mod:`.limits`; without a set, over the inertia
+        pair).
     """
 
     structure: int
@@ -105,6 +125,8 @@ class Problem:
     penalty: float = 1000.0
     divergence_limit: float = 10.0
     tail_fraction: float = 0.05
+    scenarios: ScenarioSet | None = None
+    limits: Limits | None = None
 
     def __post_init__(self) -> None:
         structure = check_structure(self.structure)
@@ -135,7 +157,22 @@ class Problem:
             )
         if structure != 3:  # only Structure 3 has F(s): equal problems must hash equal
             object.__setattr__(self, "delay", "lag")
+        if self.scenarios is not None and not isinstance(self.scenarios, ScenarioSet):
+            raise EngineError("scenarios: must be a ScenarioSet")
+        if self.limits is not None and not isinstance(self.limits, Limits):
+            raise EngineError("limits: must be a Limits")
+        if self.scenarios is not None and self.scenarios.aggregate == "paper":
+            object.__setattr__(self, "inertia", tuple(self.scenarios.axes[0][1]))
         self._check_runnable()
+        if (
+            self.ideal_feedback
+            and self.scenarios is not None
+            and any(name in _PLANT_AXES for name, _ in self.scenarios.axes)
+        ):
+            raise EngineError(
+                "scenarios: plant axes are not available with ideal_feedback (it feeds eq. (1)'s "
+                "true states at the problem's plant)"
+            )
 
     def _check_runnable(self) -> None:
         """Refuse a problem that cannot be discretised, simulated and analysed as a whole.
@@ -183,12 +220,30 @@ class Problem:
         """The search box as a ``(d, 2)`` array of ``[lo, hi]`` rows."""
         return np.array([[lo, hi] for _, lo, hi in self.bounds], dtype=np.float64)
 
+    @cached_property
+    def lanes(self) -> tuple[tuple[float, ...], Lanes | None]:
+        """The simulated lanes: inertia scales and, for a scenario set, each lane's plant and
+        noise stream (None: eq. (23)'s pair at the problem's plant)."""
+        if self.scenarios is None or self.scenarios.aggregate == "paper":
+            return self.inertia, None
+        points = self.scenarios.points()
+        scales = tuple(float(point.get("inertia", self.inertia[0])) for point in points)
+        plants = tuple(
+            replace(self.plant, **{_PLANT_AXES[k]: v for k, v in point.items() if k in _PLANT_AXES})
+            for point in points
+        )
+        seeded = any(name == "scenario.noise_seed" for name, _ in self.scenarios.axes)
+        seeds = tuple(int(point["scenario.noise_seed"]) for point in points) if seeded else None
+        return scales, Lanes(plants, seeds)
+
     @property
     def bench_effects(self) -> bool:
         """Whether any of the bench's imperfections (MODEL.md section 13) is on: the loop then
         runs in :mod:`.bench_kernel`, without the linear growth test (its loop is not eq. (1)'s
         and, with friction or an encoder, not linear)."""
-        return bench_effects(self.plant, self.scenario)
+        _, lanes = self.lanes
+        plants = (self.plant,) if lanes is None else (self.plant, *lanes.plants)
+        return any(bench_effects(plant, self.scenario) for plant in plants)
 
     @property
     def options(self) -> LoopOptions:
@@ -198,13 +253,15 @@ class Problem:
     def loop_arguments(self) -> dict[str, Any]:
         """The closed loop this problem simulates, as keyword arguments of
         :func:`~drivetune.engine.simulation.run_batch`: plant, observer, scenario, inertia
-        scales and loop options."""
+        scales, loop options and a scenario set's lanes."""
+        scales, lanes = self.lanes
         return {
             "plant": self.plant,
             "observer": self.observer,
             "scenario": self.scenario,
-            "scales": self.inertia,
+            "scales": scales,
             "options": self.options,
+            "lanes": lanes,
         }
 
     @classmethod
@@ -220,12 +277,26 @@ class Problem:
         kwargs: dict[str, Any] = {
             k: v
             for k, v in data.items()
-            if k not in ("plant", "observer", "scenario", "weights", "bounds", "inertia")
+            if k
+            not in (
+                "plant",
+                "observer",
+                "scenario",
+                "weights",
+                "bounds",
+                "inertia",
+                "scenarios",
+                "limits",
+            )  # fmt: skip
         }
         kwargs["plant"] = Plant.from_dict(data.get("plant"), where="plant")
         kwargs["observer"] = Observer.from_dict(data.get("observer"), where="observer")
         kwargs["scenario"] = Scenario.from_dict(data.get("scenario"), where="scenario")
         kwargs["weights"] = ObjectiveWeights.from_dict(data.get("weights"), where="weights")
+        if data.get("scenarios") is not None:
+            kwargs["scenarios"] = ScenarioSet.from_dict(data["scenarios"])
+        if data.get("limits") is not None:
+            kwargs["limits"] = Limits.from_dict(data["limits"])
         if "inertia" in data:
             inertia = data["inertia"]
             if not isinstance(inertia, list | tuple):
@@ -236,7 +307,13 @@ class Problem:
         return cls(**kwargs)
 
     def to_dict(self) -> dict[str, Any]:
-        """Canonical JSON-safe form with every default filled in."""
+        """Canonical JSON-safe form with every default filled in (``scenarios`` and ``limits``
+        only when set, so that a problem without them keeps its hash)."""
+        extra: dict[str, Any] = {}
+        if self.scenarios is not None:
+            extra["scenarios"] = self.scenarios.to_dict()
+        if self.limits is not None:
+            extra["limits"] = self.limits.to_dict()
         return {
             "structure": self.structure,
             "plant": self.plant.to_dict(),
@@ -251,6 +328,7 @@ class Problem:
             "penalty": self.penalty,
             "divergence_limit": self.divergence_limit,
             "tail_fraction": self.tail_fraction,
+            **extra,
         }
 
     def problem_hash(self) -> str:
@@ -294,6 +372,7 @@ class Problem:
             results are bitwise the same for every block size.
         """
         X = gain_matrix(self.structure, candidates)
+        scales, lanes = self.lanes
         out = run_batch(
             self.structure,
             X,
@@ -302,24 +381,29 @@ class Problem:
             tail_fraction=self.tail_fraction,
             threads=threads,
             block=block,
+            per_lane=self.limits is not None,
         )
-        # term by term, elementwise: a BLAS product would sum in an order that depends on the
-        # batch size, and a candidate's score must not depend on its batch (one compiled pass:
-        # a dozen numpy calls cost as much as the growth test at small batches)
-        raw = np.empty(X.shape[0])
-        simulated_ok = np.empty(X.shape[0], dtype=np.bool_)
-        kernels.score_terms(
-            out.sums.T,  # (6, n), C-contiguous
-            np.array(self.weights.as_tuple()),
-            self.scenario.steps,
-            out.tail_torque,
-            self.tail_fraction != 0.0,
-            self.plant.torque_limit * (1.0 - 1e-12),
-            out.peak_speed,
-            self.divergence_limit,
-            raw,
-            simulated_ok,
-        )
+        saturated = self.plant.torque_limit * (1.0 - 1e-12)
+        if lanes is None:
+            # term by term, elementwise: a BLAS product would sum in an order that depends on
+            # the batch size, and a candidate's score must not depend on its batch (one compiled
+            # pass: a dozen numpy calls cost as much as the growth test at small batches)
+            raw = np.empty(X.shape[0])
+            simulated_ok = np.empty(X.shape[0], dtype=np.bool_)
+            kernels.score_terms(
+                out.sums.T,  # (6, n), C-contiguous
+                np.array(self.weights.as_tuple()),
+                self.scenario.steps,
+                out.tail_torque,
+                self.tail_fraction != 0.0,
+                saturated,
+                out.peak_speed,
+                self.divergence_limit,
+                raw,
+                simulated_ok,
+            )
+        else:
+            raw, simulated_ok = self._scenario_scores(out, saturated)
         finite = np.isfinite(raw)
         tested = np.flatnonzero(simulated_ok)
         grows = np.zeros(X.shape[0], dtype=np.bool_)
@@ -331,10 +415,11 @@ class Problem:
             plant=self.plant,
             observer=self.observer,
             Ts=self.scenario.Ts,
-            scales=self.inertia,
+            scales=scales,
             options=self.options,
             threads=threads,
             block=block,
+            lanes=lanes,
         ).all(axis=0)
         stable = simulated_ok & ~grows
         J = np.where(
@@ -346,7 +431,50 @@ class Problem:
                 2.0 * self.penalty,
             ),
         )
-        return Scores(J=J, stable=stable)
+        return Scores(J=J, stable=stable, limits=self._limit_values(X, out))
+
+    def _scenario_scores(self, out: BatchOutput, saturated: float) -> tuple[np.ndarray, np.ndarray]:
+        """A scenario set's aggregate score and which candidates ran well in every scenario.
+
+        Each scenario's score is ``(w_tracking·Σ|ωr − ω2| + w_torsion·Σ|ω1 − ω2| +
+        w_effort·Σ|me − mL|)/N``, elementwise (batch-independent).
+        """
+        assert self.scenarios is not None and out.lane_sums is not None
+        w = self.weights
+        terms = out.lane_sums
+        per_scenario = (
+            w.tracking * terms[0] + w.torsion * terms[1] + w.effort_nominal * terms[2]
+        ) / self.scenario.steps
+        raw = self.scenarios.aggregate_scores(per_scenario)
+        ok = np.isfinite(per_scenario).all(axis=0) & np.isfinite(raw)
+        ok &= (out.peak_speed <= self.divergence_limit).all(axis=0)
+        if self.tail_fraction != 0.0:
+            ok &= ~(out.tail_torque >= saturated).any(axis=0)
+        return raw, ok
+
+    def _limit_values(self, X: np.ndarray, out: BatchOutput) -> LimitValues | None:
+        """Each limit over every lane (:mod:`.limits`), or None without limits."""
+        if self.limits is None:
+            return None
+        assert out.lane_stats is not None
+        damping = None
+        if "min_damping" in self.limits.names:
+            scales, lanes = self.lanes
+            ctrl, delay_steps = controller_coefficients(
+                self.structure, X, self.scenario.Ts, self.delay
+            )
+            damping = lane_min_damping(
+                ctrl,
+                delay_steps,
+                lane_matrices(self.plant, self.observer, self.scenario.Ts, scales, lanes),
+                Ts=self.scenario.Ts,
+                T1=self.plant.T1,
+                Tc=self.plant.Tc,
+                transport=self.delay == "transport",
+            )
+        return limit_values(
+            self.limits, out.lane_stats, self.scenario.Ts, self.scenario.wref, damping
+        )
 
     def batch_objective(self, candidates: np.ndarray, *, threads: int = 1) -> np.ndarray:
         """The optimisers' view of :meth:`evaluate`: ``(n, d) -> (n,)`` scores ``J``."""

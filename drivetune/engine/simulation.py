@@ -6,6 +6,7 @@ every candidate at every requested inertia (``T2 = scale·T2n``) in one compiled
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -23,6 +24,7 @@ from drivetune.engine.discretize import (
 )
 from drivetune.engine.errors import EngineError
 from drivetune.engine.linear import linearly_stable
+from drivetune.engine.metrics import SETTLING_BAND
 from drivetune.engine.parameters import (
     GAIN_LIMITS,
     GAIN_NAMES,
@@ -57,8 +59,10 @@ class BatchOutput:
     peak_speed: np.ndarray  # (M, n)
     tail_torque: np.ndarray  # (M, n)
     record: np.ndarray | None  # (5, M, n, N) when recorded
-    #: (3, M, n) per-lane |wr − w2|, |w1 − w2|, |me − mL| sums (the bench kernel only)
-    lane_terms: np.ndarray | None = None
+    #: (3, M, n) per-lane |wr − w2|, |w1 − w2|, |me − mL| sums (when per lane)
+    lane_sums: np.ndarray | None = None
+    #: (5, M, n) per-lane limit statistics, rows ``kernels.STAT_*`` (when per lane)
+    lane_stats: np.ndarray | None = None
 
 
 #: RK4 steps per sample with Coulomb friction (chosen by ``bench/realism.py``'s measurement
@@ -220,6 +224,55 @@ def scenario_signals(scenario: Scenario, lanes: int) -> tuple[np.ndarray, np.nda
     return wref, load, noise
 
 
+@dataclass(frozen=True)
+class Lanes:
+    """The plant of every lane of a scenario set (:mod:`.scenario_set`).
+
+    Lane ``m`` simulates ``plants[m]`` at inertia ``scales[m]`` (the caller's ``scales``), its
+    measurement noise drawn from ``default_rng(noise_seeds[m])``; ``noise_seeds`` None: the
+    scenario's own noise, one row per lane as without a set. The observer is the base plant's
+    (it models T1 only, which no lane changes).
+    """
+
+    plants: tuple[Plant, ...]
+    noise_seeds: tuple[int, ...] | None = None
+
+
+@byte_bounded_cache(SIGNAL_CACHE_BYTES)
+def _seeded_noise(scenario: Scenario, seeds: tuple[int, ...]) -> np.ndarray:
+    """One noise row per lane, each from its own seed (cached, read-only)."""
+    N = scenario.steps
+    noise = np.zeros((len(seeds), N))
+    if scenario.noise_sigma > 0.0:
+        for lane, seed in enumerate(seeds):
+            noise[lane] = np.random.default_rng(seed).normal(0.0, scenario.noise_sigma, size=N)
+    noise.setflags(write=False)
+    return noise
+
+
+def _stacked(parts: Sequence[tuple[np.ndarray, ...]]) -> tuple[np.ndarray, ...]:
+    """Per-lane matrices of one-lane calls, concatenated along the lane axis."""
+    return tuple(np.concatenate(column) for column in zip(*parts, strict=True))
+
+
+def lane_matrices(
+    plant: Plant,
+    observer: Observer,
+    Ts: float,
+    scales: tuple[float, ...],
+    lanes: Lanes | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`loop_matrices` with a plant per lane when ``lanes`` are given."""
+    if lanes is None:
+        return loop_matrices(plant, observer, Ts, scales)
+    phi, gam, inv_t2 = _stacked(
+        [loop_matrices(p, observer, Ts, (scale,))[:3] for p, scale in zip(lanes.plants, scales,
+                                                                          strict=True)]
+    )  # fmt: skip
+    _, _, _, obs_a, obs_b = loop_matrices(plant, observer, Ts, scales[:1])
+    return phi, gam, inv_t2, obs_a, obs_b
+
+
 def run_batch(
     structure: int,
     X: np.ndarray,
@@ -234,177 +287,101 @@ def run_batch(
     record: bool = False,
     threads: int = 1,
     block: int | None = None,
+    lanes: Lanes | None = None,
+    per_lane: bool = False,
+    coulomb_substeps: int = COULOMB_SUBSTEPS,
+    force_bench: bool = False,
 ) -> BatchOutput:
     """Run validated candidates ``X`` (see :func:`gain_matrix`) through the compiled loop.
 
     The batch runs in blocks of at most ``block`` candidates (default
     :data:`~drivetune.engine.blocks.DEFAULT_BLOCK`) on up to ``threads`` threads; the results
-    are bitwise the same for every block size and thread count.
+    are bitwise the same for every block size and thread count. With every bench effect off
+    the loop is :func:`.kernels.closed_loop`, else :func:`.bench_kernel.bench_loop`.
+
+    ``lanes`` gives every lane its own plant (a scenario set); ``per_lane`` (implied by
+    ``lanes`` and by a bench effect) also returns each lane's terms and limit statistics.
+    ``coulomb_substeps`` (the scheme's measurement, ``bench/realism.py``) and ``force_bench``
+    (the bench kernel with no effect, to compare it with the default) are for tests and
+    benchmarks.
     """
     threads = check_threads(threads)
     block = check_block(block)
-    if bench_effects(plant, scenario):
-        return _run_bench_batch(
-            structure,
-            X,
-            plant=plant,
-            observer=observer,
-            scenario=scenario,
-            scales=scales,
-            options=options,
-            squared=squared,
-            tail_fraction=tail_fraction,
-            record=record,
-            threads=threads,
-            block=block,
-        )
-    phi, gam, inv_t2, obs_a, obs_b = loop_matrices(plant, observer, scenario.Ts, scales)
-    ctrl, delay_steps = controller_coefficients(
-        structure, X, scenario.Ts, options.delay if structure == 3 else "lag"
-    )
-    wref, load, noise = scenario_signals(scenario, len(scales))
-    n, M, N = X.shape[0], len(scales), scenario.steps
-    sums = np.zeros((kernels.N_TERMS, n))
-    peak_speed = np.zeros((M, n))
-    tail_torque = np.zeros((M, n))
-    recorded = np.zeros((kernels.N_RECORDED, M, n, N)) if record else None
-    tail_start = int(math.floor(N * (1.0 - tail_fraction)))
-    transport = structure == 3 and options.delay == "transport"
-
-    def run(start: int, stop: int) -> None:
-        size = stop - start
-        block_sums = np.zeros((kernels.N_TERMS, size))
-        block_peak = np.zeros((M, size))
-        block_tail = np.zeros((M, size))
-        block_record = np.zeros((kernels.N_RECORDED, M, size, N) if record else (1, 1, 1, 1))
-        kernels.closed_loop(
-            np.ascontiguousarray(ctrl[:, start:stop]),
-            np.ascontiguousarray(delay_steps[start:stop]),
-            phi,
-            gam,
-            inv_t2,
-            obs_a,
-            obs_b,
-            wref,
-            load,
-            noise,
-            scenario.Ts,
-            plant.T1,
-            plant.Tc,
-            plant.torque_limit,
-            options.ideal_feedback,
-            transport,
-            structure != 1,
-            squared,
-            tail_start,
-            block_sums,
-            block_peak,
-            block_tail,
-            block_record,
-            record,
-        )
-        sums[:, start:stop] = block_sums
-        peak_speed[:, start:stop] = block_peak
-        tail_torque[:, start:stop] = block_tail
-        if recorded is not None:
-            recorded[:, :, start:stop] = block_record
-
-    run_blocks(run, block_ranges(n, block, threads), threads)
-    return BatchOutput(sums.T, peak_speed, tail_torque, recorded)
-
-
-def _run_bench_batch(
-    structure: int,
-    X: np.ndarray,
-    *,
-    plant: Plant,
-    observer: Observer,
-    scenario: Scenario,
-    scales: tuple[float, ...],
-    options: LoopOptions,
-    squared: bool,
-    tail_fraction: float,
-    record: bool,
-    threads: int,
-    block: int,
-    coulomb_substeps: int = COULOMB_SUBSTEPS,
-) -> BatchOutput:
-    """:func:`run_batch` through :func:`.bench_kernel.bench_loop` (an effect is on).
-
-    ``coulomb_substeps`` is for the scheme's measurement (``bench/realism.py``) only.
-    """
-    if options.ideal_feedback:
+    plants = (plant,) if lanes is None else lanes.plants
+    bench = force_bench or any(bench_effects(p, scenario) for p in plants)
+    if bench and options.ideal_feedback:
         raise EngineError(
             "ideal_feedback: not available with the bench's imperfections (plant.Dc, b1, b2, "
             "c1, c2, Ti, scenario.encoder_pulses, delay_samples); it feeds eq. (1)'s true states"
         )
-    phi, gam, sub_phi, sub_gam, half_phi, half_gam, coulomb_motor, coulomb_load = bench_matrices(
-        plant, scenario.Ts, scales, coulomb_substeps
-    )
-    _, _, _, obs_a, obs_b = loop_matrices(plant, observer, scenario.Ts, scales)
+    per_lane = per_lane or bench or lanes is not None
     ctrl, delay_steps = controller_coefficients(
         structure, X, scenario.Ts, options.delay if structure == 3 else "lag"
     )
     wref, load, noise = scenario_signals(scenario, len(scales))
+    if lanes is not None and lanes.noise_seeds is not None:
+        noise = _seeded_noise(scenario, lanes.noise_seeds)
     n, M, N = X.shape[0], len(scales), scenario.steps
-    sums = np.zeros((kernels.N_TERMS, n))
-    lane_terms = np.zeros((bench_kernel.N_LANE_TERMS, M, n))
-    peak_speed = np.zeros((M, n))
-    tail_torque = np.zeros((M, n))
-    recorded = np.zeros((kernels.N_RECORDED, M, n, N)) if record else None
+    out = BatchOutput(
+        np.zeros((kernels.N_TERMS, n)),
+        np.zeros((M, n)),
+        np.zeros((M, n)),
+        np.zeros((kernels.N_RECORDED, M, n, N)) if record else None,
+        np.zeros((kernels.N_LANE_TERMS, M, n)) if per_lane else None,
+        np.zeros((kernels.N_LANE_STATS, M, n)) if per_lane else None,
+    )
     tail_start = int(math.floor(N * (1.0 - tail_fraction)))
+    settle_end = min(scenario.load_step_index, N)
+    band = SETTLING_BAND * abs(scenario.wref)
+    transport = structure == 3 and options.delay == "transport"
+    if bench:
+        matrices = _stacked(
+            [bench_matrices(p, scenario.Ts, (scale,), coulomb_substeps)
+             for p, scale in zip(plants * M if lanes is None else plants, scales, strict=True)]
+        )  # fmt: skip
+        *_, obs_a, obs_b = loop_matrices(plant, observer, scenario.Ts, scales[:1])
+    else:
+        phi, gam, inv_t2, obs_a, obs_b = lane_matrices(plant, observer, scenario.Ts, scales, lanes)
 
     def run(start: int, stop: int) -> None:
         size = stop - start
         block_sums = np.zeros((kernels.N_TERMS, size))
-        block_lanes = np.zeros((bench_kernel.N_LANE_TERMS, M, size))
         block_peak = np.zeros((M, size))
         block_tail = np.zeros((M, size))
         block_record = np.zeros((kernels.N_RECORDED, M, size, N) if record else (1, 1, 1, 1))
-        bench_kernel.bench_loop(
-            np.ascontiguousarray(ctrl[:, start:stop]),
-            np.ascontiguousarray(delay_steps[start:stop]),
-            phi,
-            gam,
-            sub_phi,
-            sub_gam,
-            half_phi,
-            half_gam,
-            coulomb_motor,
-            coulomb_load,
-            1.0 / plant.friction_width,
-            obs_a,
-            obs_b,
-            wref,
-            load,
-            noise,
-            scenario.Ts,
-            scenario.encoder_quantum,
-            scenario.delay_samples,
-            plant.torque_limit,
-            structure == 3 and options.delay == "transport",
-            structure != 1,
-            plant.Ti > 0.0,
-            plant.coulomb,
-            coulomb_substeps,
-            squared,
-            tail_start,
-            block_sums,
-            block_lanes,
-            block_peak,
-            block_tail,
-            block_record,
-            record,
-        )
-        sums[:, start:stop] = block_sums
-        lane_terms[:, :, start:stop] = block_lanes
-        peak_speed[:, start:stop] = block_peak
-        tail_torque[:, start:stop] = block_tail
-        if recorded is not None:
-            recorded[:, :, start:stop] = block_record
+        shape = (M, size) if per_lane else (1, 1)
+        block_lanes = np.zeros((kernels.N_LANE_TERMS, *shape))
+        block_stats = np.zeros((kernels.N_LANE_STATS, *shape))
+        block_ctrl = np.ascontiguousarray(ctrl[:, start:stop])
+        block_delay = np.ascontiguousarray(delay_steps[start:stop])
+        if bench:
+            bench_kernel.bench_loop(
+                block_ctrl, block_delay, *matrices, 1.0 / plant.friction_width, obs_a, obs_b,
+                wref, load, noise, scenario.Ts, scenario.encoder_quantum,
+                scenario.delay_samples, plant.torque_limit, transport, structure != 1,
+                plant.Ti > 0.0, any(p.coulomb for p in plants), coulomb_substeps, squared,
+                tail_start, settle_end, band, block_sums, block_lanes, block_stats, block_peak,
+                block_tail, block_record, record,
+            )  # fmt: skip
+        else:
+            kernels.closed_loop(
+                block_ctrl, block_delay, phi, gam, inv_t2, obs_a, obs_b, wref, load, noise,
+                scenario.Ts, plant.T1, plant.Tc, plant.torque_limit, options.ideal_feedback,
+                transport, structure != 1, squared, tail_start, block_sums, block_peak,
+                block_tail, block_record, record, per_lane, settle_end, band, block_lanes,
+                block_stats,
+            )  # fmt: skip
+        out.sums[:, start:stop] = block_sums
+        out.peak_speed[:, start:stop] = block_peak
+        out.tail_torque[:, start:stop] = block_tail
+        if out.record is not None:
+            out.record[:, :, start:stop] = block_record
+        if out.lane_sums is not None and out.lane_stats is not None:
+            out.lane_sums[:, :, start:stop] = block_lanes
+            out.lane_stats[:, :, start:stop] = block_stats
 
     run_blocks(run, block_ranges(n, block, threads), threads)
-    return BatchOutput(sums.T, peak_speed, tail_torque, recorded, lane_terms)
+    return dataclasses.replace(out, sums=out.sums.T)
 
 
 def linear_stability(
@@ -418,11 +395,12 @@ def linear_stability(
     options: LoopOptions,
     threads: int = 1,
     block: int | None = None,
+    lanes: Lanes | None = None,
 ) -> np.ndarray:
     """``(M, n)`` flags: the unsaturated loop of each candidate at each inertia does not grow.
 
     Not available for the transport delay (its loop has a state per delayed sample): all True.
-    Blocks and threads as in :func:`run_batch`.
+    Blocks and threads as in :func:`run_batch`; ``lanes`` as there.
     """
     threads = check_threads(threads)
     block = check_block(block)
@@ -430,7 +408,7 @@ def linear_stability(
     stable = np.ones((len(scales), n), dtype=np.bool_)
     if n == 0 or (structure == 3 and options.delay == "transport"):
         return stable
-    phi, gam, inv_t2, obs_a, obs_b = loop_matrices(plant, observer, Ts, scales)
+    phi, gam, inv_t2, obs_a, obs_b = lane_matrices(plant, observer, Ts, scales, lanes)
     ctrl, _ = controller_coefficients(structure, X, Ts, "lag")
 
     def run(start: int, stop: int) -> None:

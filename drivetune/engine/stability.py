@@ -121,13 +121,15 @@ class StabilitySweep:
 def damping_ratios_discrete(eigenvalues: np.ndarray, Ts: float) -> np.ndarray:
     """Damping ratio of each discrete eigenvalue via ``s = ln(z)/Ts``.
 
-    Deadbeat modes (z ≈ 0) count as 1.
+    Deadbeat modes (z ≈ 0) count as 1; a mode at z = 1 exactly (s = 0: an open integrator, as
+    with ki = 0) does not decay and counts as 0.
     """
     z = np.asarray(eigenvalues, dtype=complex)
     ratios = np.ones(z.shape)
     live = np.abs(z) > 1e-9
     s = np.log(z[live]) / Ts
-    ratios[live] = -s.real / np.abs(s)
+    size = np.abs(s)
+    ratios[live] = np.where(size > 0.0, -s.real / np.where(size > 0.0, size, 1.0), 0.0)
     return ratios
 
 

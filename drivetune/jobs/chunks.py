@@ -21,6 +21,7 @@ from drivetune.jobs.errors import RunStopped
 
 if TYPE_CHECKING:
     from drivetune.engine.problem import Problem
+    from drivetune.optimizers import Constrained
 
 CHUNK_WORK = 2**27
 """Samples × inertias simulated per chunk and engine thread: ≈0.35 s of one core at the
@@ -42,13 +43,14 @@ def chunk_candidates(problem: Problem, *, threads: int, work: int = CHUNK_WORK) 
     Parameters
     ----------
     problem
-        The run's problem; a candidate costs ``scenario.steps × len(inertia)`` samples.
+        The run's problem; a candidate costs ``scenario.steps`` samples in each of its lanes
+        (eq. (23)'s two inertias, or a scenario set's plants).
     threads
         Engine threads a chunk runs on (each gets ``work``).
     work
         Samples × inertias per thread and chunk.
     """
-    per_candidate = problem.scenario.steps * len(problem.inertia)
+    per_candidate = problem.scenario.steps * len(problem.lanes[0])
     fits = work * threads // per_candidate
     return max(fits - fits % CHUNK_MULTIPLE, min(fits, CHUNK_MULTIPLE), 1)
 
@@ -57,10 +59,14 @@ def chunked_objective(
     problem: Problem,
     *,
     threads: int,
-    should_stop: Callable[[], bool],
+    should_stop: Callable[[], bool] | None,
     chunk: int | None = None,
-) -> Callable[[np.ndarray], np.ndarray]:
+) -> Callable[[np.ndarray], np.ndarray | Constrained]:
     """The batch objective of ``problem``, scored in chunks with a stop check before each.
+
+    With the problem's limits (issue 21) it returns the optimisers' ``Constrained`` scores: J,
+    the total normalised violation, and ``2·penalty + 1`` as the offset (J never exceeds
+    ``2·penalty``), which the shared driver ranks feasibility-first.
 
     Parameters
     ----------
@@ -69,32 +75,44 @@ def chunked_objective(
     threads
         Engine threads.
     should_stop
-        Asked before every chunk; True stops the run.
+        Asked before every chunk; True stops the run. None: the whole batch in one chunk.
     chunk
         Candidates per chunk (default :func:`chunk_candidates`).
 
     Returns
     -------
     callable
-        ``(n, d) -> (n,)``, bitwise equal to ``problem.batch_objective``.
+        ``(n, d) -> (n,)``, bitwise equal to ``problem.batch_objective`` (with limits, the
+        ``Constrained`` scores of ``problem.evaluate``).
 
     Raises
     ------
     RunStopped
         From the returned function, when ``should_stop`` answered True (before a chunk).
     """
+    from drivetune.optimizers import Constrained
+
     size = chunk_candidates(problem, threads=threads) if chunk is None else chunk
 
-    def objective(X: np.ndarray) -> np.ndarray:
+    def objective(X: np.ndarray) -> np.ndarray | Constrained:
         n = X.shape[0]
         scores = np.empty(n)
-        for start in range(0, n, size):
-            if should_stop():
+        violation = np.zeros(n)
+        for start in range(0, n, n if should_stop is None else size):
+            if should_stop is not None and should_stop():
                 raise RunStopped(
                     f"stopped inside a batch of {n} candidates, {start} of them scored"
                 )
-            stop = min(start + size, n)
-            scores[start:stop] = problem.batch_objective(X[start:stop], threads=threads)
-        return scores
+            stop = min(start + size, n) if should_stop is not None else n
+            if problem.limits is None:
+                scores[start:stop] = problem.batch_objective(X[start:stop], threads=threads)
+            else:
+                scored = problem.evaluate(X[start:stop], threads=threads)
+                assert scored.limits is not None
+                scores[start:stop] = scored.J
+                violation[start:stop] = scored.limits.violation
+        if problem.limits is None:
+            return scores
+        return Constrained(scores, violation, 2.0 * problem.penalty + 1.0)
 
     return objective

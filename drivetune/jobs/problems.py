@@ -68,7 +68,7 @@ def describe_problem(problem: Mapping[str, Any]) -> ProblemInfo:
         problem_hash=parsed.problem_hash(),
         structure=int(parsed.structure),
         gain_bounds=bounds,
-        samples_per_evaluation=int(parsed.scenario.steps) * len(parsed.inertia),
+        samples_per_evaluation=int(parsed.scenario.steps) * len(parsed.lanes[0]),
     )
 
 

@@ -17,8 +17,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from functools import partial
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -30,8 +29,11 @@ from drivetune.jobs.problems import DescribeProblem, box_of, describe_problem
 from drivetune.jobs.seeds import run_rng, run_seed
 from drivetune.jobs.selection import Candidate
 from drivetune.jobs.spec import StudySpec, parse_spec
-from drivetune.jobs.summary import study_summary
+from drivetune.jobs.summary import feasible_summary
 from drivetune.jobs.threads import engine_threads
+
+if TYPE_CHECKING:
+    from drivetune.engine.evaluation import GainEvaluation
 
 log = logging.getLogger(__name__)
 
@@ -129,10 +131,10 @@ def execute_run(
 
     threads = engine_threads(default=1)  # workers scale by processes, one core each
 
-    objective: Callable[[np.ndarray], np.ndarray] = (
-        chunked_objective(problem, threads=threads, should_stop=callback.renew)
-        if isinstance(callback, RenewingCallback)
-        else partial(problem.batch_objective, threads=threads)
+    objective = chunked_objective(
+        problem,
+        threads=threads,
+        should_stop=callback.renew if isinstance(callback, RenewingCallback) else None,
     )
 
     result = minimize(
@@ -158,11 +160,21 @@ def execute_run(
         nit=int(result.nit),
         history=tuple((int(i), int(n), float(f)) for i, n, f in result.history),
         stable=None if evaluation is None else evaluation.stable,
-        metrics={} if evaluation is None else dict(evaluation.metrics),
+        metrics=_stored_metrics(evaluation),
         stability={} if evaluation is None else evaluation.stability.to_dict(),
         message=str(result.message),
         config=dict(result.config),
     )
+
+
+def _stored_metrics(evaluation: GainEvaluation | None) -> dict[str, Any]:
+    """What a run stores as its metrics: per inertia label and, with limits, ``"limits"``."""
+    if evaluation is None:
+        return {}
+    metrics: dict[str, Any] = dict(evaluation.metrics)
+    if evaluation.limits is not None:
+        metrics["limits"] = dict(evaluation.limits)
+    return metrics
 
 
 @dataclass(frozen=True)
@@ -217,8 +229,9 @@ def run_study_in_process(
         outcomes.append(execute(parsed, index, callback))
         log.debug("run %d of %d: J %.6g", index + 1, parsed.runs, outcomes[-1].J)
     candidates = [Candidate(index=o.index, J=o.J, gains=o.gains) for o in outcomes]
-    summary = study_summary(
+    summary = feasible_summary(
         candidates,
+        [o.metrics for o in outcomes],
         info.gain_bounds,
         tolerance=parsed.selection.tolerance,
         rule=parsed.selection.rule,

@@ -33,7 +33,7 @@ from drivetune.jobs.problems import DescribeProblem, describe_problem
 from drivetune.jobs.seeds import run_seed
 from drivetune.jobs.selection import Candidate
 from drivetune.jobs.spec import StudySpec
-from drivetune.jobs.summary import study_summary
+from drivetune.jobs.summary import feasible_summary
 from drivetune.optimizers import OptimizerError, get_optimizer
 
 log = logging.getLogger(__name__)
@@ -274,16 +274,17 @@ def _close_study(session: Session, study: Study, counts: dict[str, int], now: da
     else:
         status = StudyStatus.SUCCEEDED
     succeeded = session.execute(
-        select(Run.index, Run.J, Run.gains)
+        select(Run.index, Run.J, Run.gains, Run.metrics)
         .where(Run.study_id == study.id, Run.status == RunStatus.SUCCEEDED.value)
         .order_by(Run.index)  # statistics summed in run order, bitwise as run_study_in_process
     ).all()
     # a succeeded run always has its J (the queue writes both in one statement)
     candidates = [
-        Candidate(index=i, J=float(cast(float, j)), gains=g or {}) for i, j, g in succeeded
+        Candidate(index=i, J=float(cast(float, j)), gains=g or {}) for i, j, g, _ in succeeded
     ]
-    summary = study_summary(
+    summary = feasible_summary(
         candidates,
+        [metrics for *_, metrics in succeeded],
         study.gain_bounds,
         tolerance=study.selection_tolerance,
         rule=study.selection_rule,

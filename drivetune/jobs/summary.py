@@ -40,6 +40,36 @@ def summarize_fitness(values: Sequence[float]) -> dict[str, float | int | None]:
     }
 
 
+def is_feasible(metrics: Mapping[str, Any] | None) -> bool:
+    """Whether a run's stored metrics say its gains meet the problem's limits (True without
+    limits): the runner stores ``metrics["limits"]["feasible"]``, 1.0 or 0.0."""
+    limits = (metrics or {}).get("limits")
+    return not isinstance(limits, Mapping) or limits.get("feasible", 1.0) != 0.0
+
+
+def feasible_summary(
+    candidates: Sequence[Candidate],
+    metrics: Sequence[Mapping[str, Any] | None],
+    bounds: Mapping[str, Sequence[float]],
+    **selection: Any,
+) -> dict[str, Any]:
+    """:func:`study_summary` over the runs whose gains meet the problem's limits.
+
+    A run that found no feasible gains is left out of the statistics, the best and the
+    preferred run, and listed under ``infeasible_runs``; ``no_feasible_gains`` is True when no
+    run found any.
+    """
+    flags = [is_feasible(m) for m in metrics]
+    summary = study_summary(
+        [c for c, ok in zip(candidates, flags, strict=True) if ok], bounds, **selection
+    )
+    summary["infeasible_runs"] = [
+        c.index for c, ok in zip(candidates, flags, strict=True) if not ok
+    ]
+    summary["no_feasible_gains"] = bool(candidates) and not any(flags)
+    return summary
+
+
 def study_summary(
     candidates: Sequence[Candidate],
     bounds: Mapping[str, Sequence[float]],

@@ -13,6 +13,13 @@ tells it whether to go on. The :class:`RunState` (named apart from the stored
 - validation of the bounds, the generator, the budget and the objective's output (shape ``(n,)``,
   finite: anything else raises :class:`OptimizerError` naming ``objective``);
 - best-so-far tracking, the history and the per-iteration callback that can stop the run;
+- limits: an objective may return :class:`Constrained` scores (``f`` and a total normalised
+  violation per candidate), and the driver ranks them feasibility-first by Deb's rules — any
+  feasible candidate beats any infeasible one, feasible ones by ``f``, infeasible ones by their
+  violation — by handing the algorithm the ranking value ``f`` (feasible) or
+  ``offset + violation`` (infeasible), with ``offset`` above every feasible ``f``. So every
+  algorithm handles limits with no code of its own; the result reports the best candidate's own
+  ``f``, its violation, and "no feasible gains found" when none was feasible;
 - assembly of the :class:`OptimizationResult`.
 
 Iterations are numbered from 0: iteration 0 is the evaluation of the initial population (or, for
@@ -33,6 +40,7 @@ from drivetune.optimizers.errors import OptimizerError
 
 __all__ = [
     "Budget",
+    "Constrained",
     "Progress",
     "OptimizationResult",
     "Objective",
@@ -44,8 +52,28 @@ __all__ = [
     "parse_bounds",
 ]
 
-Objective = Callable[[np.ndarray], np.ndarray]
-"""``objective(X: (n, d) float64) -> (n,) float64``, minimised."""
+
+@dataclasses.dataclass(frozen=True)
+class Constrained:
+    """An objective's scores of a batch under limits.
+
+    Attributes
+    ----------
+    f : numpy.ndarray
+        ``(n,)`` objective values, finite, each below ``offset``.
+    violation : numpy.ndarray
+        ``(n,)`` total normalised violation, finite and ``>= 0``; 0 means feasible.
+    offset : float
+        A value every ``f`` lies below: infeasible candidates rank as ``offset + violation``.
+    """
+
+    f: np.ndarray
+    violation: np.ndarray
+    offset: float
+
+
+Objective = Callable[[np.ndarray], "np.ndarray | Constrained"]
+"""``objective(X: (n, d) float64) -> (n,) float64`` (or :class:`Constrained`), minimised."""
 
 BoundsLike = Sequence[tuple[float, float]] | np.ndarray
 """A sequence of ``(lo, hi)`` pairs or an array of shape ``(d, 2)``."""
@@ -110,14 +138,20 @@ class OptimizationResult:
     nit : int
         Update iterations after the initial population.
     message : str
-        Why the run ended.
+        Why the run ended ("no feasible gains found ..." first when the objective returned
+        :class:`Constrained` scores and no candidate was feasible).
     history : list of (int, int, float)
-        ``(iteration, nfev so far, best-so-far f)``, one entry per iteration, from iteration 0.
+        ``(iteration, nfev so far, best-so-far f)``, one entry per iteration, from iteration 0
+        (under limits, the ranking value: ``offset + violation`` while nothing is feasible).
     seed : int or None
         The integer the generator was seeded with, when it was created directly from one
         (``numpy.random.default_rng(seed)``); ``None`` for spawned or entropy-seeded generators.
     config : dict
         The validated configuration, as a plain dict.
+    violation : float
+        The best candidate's total normalised violation (0 without limits).
+    feasible : bool
+        Whether it is feasible (always without limits).
     """
 
     x: np.ndarray
@@ -128,6 +162,8 @@ class OptimizationResult:
     history: list[tuple[int, int, float]]
     seed: int | None
     config: dict[str, Any]
+    violation: float = 0.0
+    feasible: bool = True
 
 
 Callback = Callable[[Progress], "bool | None"]
@@ -244,7 +280,10 @@ class RunState:
         self.nfev = 0
         self.iteration = 0
         self.best_x = np.full(self.dim, np.nan)
-        self.best_f = np.inf
+        self.best_f = np.inf  # the ranking value (f itself without limits)
+        self._best_objective = np.inf
+        self._best_violation = 0.0
+        self._constrained = False
         self.history: list[tuple[int, int, float]] = []
         self._stop_message: str | None = None
 
@@ -295,6 +334,9 @@ class RunState:
             Shape ``(n,)``. Rows beyond the remaining budget are not evaluated and score
             ``+inf``; when no budget remains the objective is not called at all.
 
+        Under limits (the objective returns :class:`Constrained`) the values are the
+        feasibility-first ranking values (module docstring).
+
         Raises
         ------
         OptimizerError
@@ -307,26 +349,26 @@ class RunState:
             return f
         batch = np.array(X[:k], dtype=np.float64, order="C")  # a copy the objective may keep
         raw = self._objective(batch)
-        try:
-            out = np.asarray(raw, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise OptimizerError(f"objective: output is not a float array: {exc}") from exc
-        if out.shape != (k,):
-            raise OptimizerError(
-                f"objective: expected shape ({k},) for a batch of {k} candidates, got {out.shape}"
-            )
-        bad = np.flatnonzero(~np.isfinite(out))
-        if bad.size:
-            raise OptimizerError(
-                f"objective: returned non-finite values {out[bad[:3]].tolist()} for "
-                f"{bad.size} of {k} candidates (first at {X[bad[0]].tolist()})"
-            )
+        if isinstance(raw, Constrained):
+            self._constrained = True
+            objective = _checked_scores(raw.f, k, X, "objective")
+            violation = _checked_scores(raw.violation, k, X, "objective.violation")
+            if np.any(violation < 0.0) or np.any(objective >= raw.offset):
+                raise OptimizerError(
+                    f"objective: a violation below 0 or a value not below the offset {raw.offset!r}"
+                )
+            out = np.where(violation == 0.0, objective, raw.offset + violation)
+        else:
+            out = _checked_scores(raw, k, X, "objective")
+            objective, violation = out, np.zeros(k)
         self.nfev += k
         f[:k] = out
         i = int(np.argmin(out))
         if out[i] < self.best_f:
             self.best_f = float(out[i])
             self.best_x = X[i].copy()
+            self._best_objective = float(objective[i])
+            self._best_violation = float(violation[i])
         return f
 
     def end_iteration(self) -> bool:
@@ -358,9 +400,17 @@ class RunState:
             message = f"evaluation budget of {self.budget.max_evals} exhausted"
         else:
             message = "search ended before the budget was spent"
+        feasible = self._best_violation == 0.0
+        if not feasible:
+            message = (
+                f"no feasible gains found (least total normalised violation "
+                f"{self._best_violation:.6g}); {message}"
+            )
         return OptimizationResult(
             x=self.best_x.copy(),
-            fun=self.best_f,
+            fun=self._best_objective if self._constrained else self.best_f,
+            violation=self._best_violation,
+            feasible=feasible,
             nfev=self.nfev,
             nit=max(self.iteration - 1, 0),
             message=message,
@@ -368,6 +418,25 @@ class RunState:
             seed=_seed_of(self.rng),
             config=dataclasses.asdict(self.config),
         )
+
+
+def _checked_scores(raw: Any, k: int, X: np.ndarray, name: str) -> np.ndarray:
+    """``raw`` as a finite ``(k,)`` float array, or :class:`OptimizerError` naming ``name``."""
+    try:
+        out = np.asarray(raw, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise OptimizerError(f"{name}: output is not a float array: {exc}") from exc
+    if out.shape != (k,):
+        raise OptimizerError(
+            f"{name}: expected shape ({k},) for a batch of {k} candidates, got {out.shape}"
+        )
+    bad = np.flatnonzero(~np.isfinite(out))
+    if bad.size:
+        raise OptimizerError(
+            f"{name}: returned non-finite values {out[bad[:3]].tolist()} for "
+            f"{bad.size} of {k} candidates (first at {X[bad[0]].tolist()})"
+        )
+    return out
 
 
 class Search(Protocol):

@@ -19,7 +19,6 @@ from drivetune.engine.parameters import Plant, Scenario
 from drivetune.engine.problem import Problem
 from drivetune.engine.simulation import (
     LoopOptions,
-    _run_bench_batch,
     gains_vector,
     run_batch,
     scenario_signals,
@@ -122,15 +121,13 @@ def test_the_bench_kernel_with_no_effect_is_the_default_loop() -> None:
         "options": LoopOptions(),
     }
     default = run_batch(1, X, record=True, **kwargs)
-    bench = _run_bench_batch(
-        1, X, squared=False, tail_fraction=0.05, record=True, threads=1, block=128, **kwargs
-    )
+    bench = run_batch(1, X, record=True, force_bench=True, **kwargs)
     assert default.record is not None and bench.record is not None
     np.testing.assert_allclose(bench.record, default.record, rtol=0, atol=1e-12)
     np.testing.assert_allclose(bench.sums, default.sums, rtol=1e-12)
     np.testing.assert_allclose(bench.peak_speed, default.peak_speed, rtol=1e-12)
-    assert bench.lane_terms is not None
-    np.testing.assert_allclose(bench.lane_terms[:, 0].T, default.sums[:, [0, 1, 4]], rtol=1e-12)
+    assert bench.lane_sums is not None
+    np.testing.assert_allclose(bench.lane_sums[:, 0].T, default.sums[:, [0, 1, 4]], rtol=1e-12)
 
 
 def test_fields_off_by_default_stay_out_of_the_canonical_dict() -> None:
