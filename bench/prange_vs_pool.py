@@ -91,6 +91,11 @@ def prange_blocks(
             t,
             np.zeros((1, 1, 1, 1)),
             False,
+            False,  # per_lane: the nominal objective needs no per-lane terms
+            0,
+            0.0,
+            np.zeros((kernels.N_LANE_TERMS, 1, 1)),
+            np.zeros((kernels.N_LANE_STATS, 1, 1)),
         )
         sums[:, a:z] = s
         peak[:, a:z] = p

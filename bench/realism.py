@@ -31,7 +31,6 @@ import numpy as np  # noqa: E402
 from drivetune.engine.parameters import Observer, Plant, Scenario  # noqa: E402
 from drivetune.engine.simulation import (  # noqa: E402
     LoopOptions,
-    _run_bench_batch,
     gains_vector,
     run_batch,
     scenario_signals,
@@ -121,10 +120,9 @@ def accuracy() -> None:
         ]
         row = []
         for substeps in (1, 2, 4, 8):
-            out = _run_bench_batch(
+            out = run_batch(
                 structure, X, plant=plant, observer=Observer(), scenario=scenario, scales=SCALES,
-                options=LoopOptions(), squared=False, tail_fraction=0.05, record=True,
-                threads=1, block=128, coulomb_substeps=substeps,
+                options=LoopOptions(), record=True, coulomb_substeps=substeps,
             )  # fmt: skip
             assert out.record is not None
             worst = 0.0
