@@ -19,6 +19,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import types
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -54,6 +55,17 @@ def kernels_at(rev: str, folder: Path):
     return module
 
 
+def under_current_call(old, current):
+    """``old`` as the current ``run_batch`` calls it: names the old module lacks (constants of
+    newer kernels) from ``current``, and ``closed_loop`` given the leading arguments its own
+    signature has (newer kernels added trailing ones, e.g. issue 21's per-lane outputs)."""
+    names = {k: getattr(current, k) for k in dir(current) if not k.startswith("__")}
+    names.update({k: getattr(old, k) for k in dir(old) if not k.startswith("__")})
+    count = old.closed_loop.py_func.__code__.co_argcount
+    names["closed_loop"] = lambda *arguments: old.closed_loop(*arguments[:count])
+    return types.SimpleNamespace(**names)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rev", default=BEFORE)
@@ -67,7 +79,7 @@ def main() -> int:
     current = simulation.kernels
     print(f"load average {' '.join(f'{v:.2f}' for v in os.getloadavg())} (shared machine)")
     with tempfile.TemporaryDirectory() as folder:
-        old = kernels_at(args.rev, Path(folder))
+        old = under_current_call(kernels_at(args.rev, Path(folder)), simulation.kernels)
         outputs = {}
         for label, module in (("before", old), ("now", current)):
             simulation.kernels = module

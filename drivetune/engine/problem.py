@@ -31,7 +31,7 @@ from drivetune.engine.parameters import (
     check_finite,
     check_structure,
 )
-from drivetune.engine.scenario_set import ScenarioSet
+from drivetune.engine.scenario_set import MAX_SET_SAMPLES, ScenarioSet
 from drivetune.engine.simulation import (
     BatchOutput,
     Lanes,
@@ -161,6 +161,13 @@ class Problem:
             raise EngineError("scenarios: must be a ScenarioSet")
         if self.limits is not None and not isinstance(self.limits, Limits):
             raise EngineError("limits: must be a Limits")
+        if self.scenarios is not None:
+            samples = self.scenarios.size * self.scenario.steps
+            if samples > MAX_SET_SAMPLES:
+                raise EngineError(
+                    f"scenarios: {self.scenarios.size} scenarios × {self.scenario.steps} samples "
+                    f"= {samples:,} per candidate; at most {MAX_SET_SAMPLES:,}"
+                )
         if self.scenarios is not None and self.scenarios.aggregate == "paper":
             object.__setattr__(self, "inertia", tuple(self.scenarios.axes[0][1]))
         self._check_runnable()

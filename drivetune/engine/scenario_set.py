@@ -47,6 +47,9 @@ AXES: tuple[str, ...] = (
 INERTIA_RANGE = (1e-3, 1e3)
 #: At most this many scenarios in a set (each is a simulation per candidate).
 MAX_SCENARIOS = 1024
+#: At most this many samples per candidate over a set's scenarios: the per-lane signals
+#: (noise, one row per scenario) stay within 160 MB.
+MAX_SET_SAMPLES = 2 * 10**7
 _OPTIONS = ("aggregate", "sampling", "count", "seed", "cvar_level")
 
 

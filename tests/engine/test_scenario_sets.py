@@ -169,6 +169,14 @@ def test_bad_sets_are_refused_naming_the_field(scenarios: dict, field: str) -> N
         Problem.from_dict({"structure": 1, "scenarios": scenarios})
 
 
+def test_a_set_whose_signals_would_not_fit_memory_is_refused() -> None:
+    with pytest.raises(EngineError, match="^scenarios: 12 scenarios × 2000000 samples"):
+        Problem.from_dict(
+            {"structure": 1, "scenario": {"horizon": 1000.0, "load_time": 500.0},
+             "scenarios": {"inertia": [1.0, 3.0, 6.0, 10.0], "plant.Tc": [0.0013, 0.0026, 0.0052]}}
+        )  # fmt: skip
+
+
 def test_limits_are_the_metrics_of_each_scenarios_response() -> None:
     limits = {"torque_peak": 2.5, "shaft_torque_peak": 3.0, "overshoot": 5.0,
               "settling_time": 0.1, "time_at_torque_limit": 0.01, "min_damping": 0.2}  # fmt: skip
