@@ -26,6 +26,7 @@ COMMANDS: dict[str, str] = {
     "poles": "engine_cmds",
     "observer": "engine_cmds",
     "paper": "engine_cmds",
+    "robustness": "engine_cmds",
     "figures": "figures_cmds",
     "serve": "serve_cmds",
     "study": "study_cmds",

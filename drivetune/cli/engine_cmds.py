@@ -30,6 +30,7 @@ from drivetune.engine import (
     simulate,
     stability_sweep,
 )
+from drivetune.engine.limits import LIMIT_KINDS
 from drivetune.engine.paper import SELECTED_RUN, TABLE1
 from drivetune.jobs.threads import MAX_ENGINE_THREADS, engine_threads
 
@@ -337,6 +338,55 @@ def _cmd_paper(args: argparse.Namespace) -> int:
 _STRUCTURE_HELP = "control structure 1, 2 or 3 (needed unless --problem gives it)"
 
 
+def grid_axis(text: str) -> tuple[float, ...]:
+    """Parse ``low:high:count`` (``count`` ≥ 1 evenly spaced values) or one number."""
+    parts = text.split(":")
+    try:
+        if len(parts) == 1:
+            values: tuple[float, ...] = (float(parts[0]),)
+        elif len(parts) == 3 and parts[2].strip().isdigit() and 1 <= int(parts[2]) <= 100:
+            low, high, count = float(parts[0]), float(parts[1]), int(parts[2])
+            values = tuple(float(v) for v in np.linspace(low, high, count))
+        else:
+            raise ValueError
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected low:high:count (count 1 to 100) or a number, got {text!r}"
+        ) from None
+    if not all(math.isfinite(v) and v > 0.0 for v in values):
+        raise argparse.ArgumentTypeError(f"values must be finite and > 0, got {text!r}")
+    return values
+
+
+def _cmd_robustness(args: argparse.Namespace) -> int:
+    from drivetune.engine.robustness import robustness_map
+
+    problem = _problem(args)
+    gains = gains_vector(problem.structure, parse_gains(args.gains))
+    mapped = robustness_map(problem, gains, args.inertia, args.tc)
+    if args.json:
+        emit_json(mapped.to_dict())
+        return 0
+    names = list(mapped.limits)
+    rows = []
+    for i, inertia in enumerate(mapped.inertia):
+        for j, factor in enumerate(mapped.tc_factor):
+            row: list[Any] = [inertia, factor, float(mapped.J[i, j]), bool(mapped.stable[i, j])]
+            for name in names:
+                value = float(mapped.limits[name][i, j])
+                bound = mapped.bounds.get(name)
+                kind = LIMIT_KINDS[name]
+                broken = bound is not None and (value > bound if kind == "max" else value < bound)
+                row.append(f"{value:.4g}{' !' if broken else ''}")
+            rows.append(row)
+    print(
+        f"Structure {problem.structure}, J per plant and every limit over inertia × Tc "
+        f"(! breaks the problem's limit)"
+    )
+    print(format_table(["inertia", "Tc factor", "J", "stable", *names], rows))
+    return 0
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Attach the engine subcommands."""
     p = subparsers.add_parser(
@@ -360,6 +410,28 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--t-end", type=finite_number, help="horizon (s, default 2)")
     _loop_arguments(p, with_problem=True)
     p.set_defaults(handler=_cmd_simulate, fast_exit=True)
+
+    p = subparsers.add_parser(
+        "robustness",
+        help="J and every limit of given gains over an inertia × Tc grid",
+        description="The robustness map of one gain set (issue 21): its per-plant score "
+        "0.8·(mean|ωr − ω2| + mean|ω1 − ω2|) + 0.2·mean|me − mL|, stability and every limit "
+        "(peak |me|, |ms|, overshoot, settling, time at the limit, minimum damping) at each "
+        "load inertia × shaft Tc factor, on the drive of --problem FILE.json (its limits mark "
+        "failures).",
+    )
+    p.add_argument("--structure", type=_structure, help=_STRUCTURE_HELP)
+    p.add_argument("--gains", required=True, help="e.g. kp=30,ki=155.1082,k1=0.1748,k4=0.00057")
+    p.add_argument(
+        "--inertia", type=grid_axis, default=(1.0, 3.0, 6.0, 10.0),
+        help="load inertias (multiples of T2n) as low:high:count, default 1,3,6,10",
+    )  # fmt: skip
+    p.add_argument(
+        "--tc", type=grid_axis, default=(0.5, 1.0, 2.0),
+        help="shaft Tc factors (of the problem's Tc) as low:high:count, default 0.5,1,2",
+    )  # fmt: skip
+    _loop_arguments(p, with_problem=True)
+    p.set_defaults(handler=_cmd_robustness, fast_exit=True)
 
     p = subparsers.add_parser(
         "objective",

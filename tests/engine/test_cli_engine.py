@@ -107,6 +107,23 @@ def test_gains_and_poles_and_observer(capsys):
     assert code == 0 and [r["omega"] for r in json.loads(out)] == [30.0, 120.0, 210.0, 300.0]
 
 
+def test_robustness_map_json_and_table(capsys, tmp_path):
+    problem = tmp_path / "problem.json"
+    problem.write_text(json.dumps({"structure": 1, "limits": {"shaft_torque_peak": 3.0}}))
+    args = ("robustness", "--problem", str(problem), "--gains", S1_RUN5, "--inertia", "1:10:2",
+            "--tc", "1")  # fmt: skip
+    code, out, _ = run_cli(capsys, *args, "--json")
+    assert code == 0
+    mapped = json.loads(out)
+    assert mapped["inertia"] == [1.0, 10.0] and mapped["tc_factor"] == [1.0]
+    peaks = [row[0] for row in mapped["limits"]["shaft_torque_peak"]]
+    assert peaks[0] < 3.0 < peaks[1]  # run 5 keeps its shaft torque at T2n, not at 10·T2n
+    code, out, _ = run_cli(capsys, *args)
+    rows = [line for line in out.splitlines() if line.lstrip().startswith(("1 ", "10 "))]
+    assert code == 0 and len(rows) == 2
+    assert "!" not in rows[0] and "!" in rows[1]  # the broken limit is marked
+
+
 @pytest.mark.parametrize(
     ("argv", "needle"),
     [
@@ -120,8 +137,11 @@ def test_gains_and_poles_and_observer(capsys):
         (["objective", "--structure", "1"], "--gains"),
         (["objective", "--structure", "1", "--candidates", "/nonexistent.csv"], "nonexistent"),
         (["poles", "--structure", "1", "--gains", S1_RUN5, "--steps", "0"], "--steps"),
+        (["robustness", "--structure", "1", "--gains", S1_RUN5, "--inertia", "1:x:4"],
+         "--inertia"),
+        (["robustness", "--structure", "1", "--gains", S1_RUN5, "--tc", "0:2:3"], "--tc"),
     ],
-)
+)  # fmt: skip
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, needle):
     code, out, err = run_cli(capsys, *argv)
     assert code == 2

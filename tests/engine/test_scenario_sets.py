@@ -266,3 +266,30 @@ def test_a_mode_at_z_equal_1_has_damping_0_not_nan() -> None:
     ratios = damping_ratios_discrete(np.array([1.0 + 0j, 0.5, 0.0, np.exp(-0.01 + 0.02j)]), 5e-4)
     assert np.all(np.isfinite(ratios))
     np.testing.assert_allclose(ratios, [0.0, 1.0, 1.0, 0.01 / np.hypot(0.01, 0.02)], rtol=1e-12)
+
+
+def test_the_robustness_map_is_each_plants_own_score_and_limits() -> None:
+    from drivetune.engine.robustness import robustness_map
+
+    problem = Problem.from_dict(
+        {"structure": 1, "scenario": SHORT, "limits": {"shaft_torque_peak": 3.0}}
+    )
+    x = candidates(1, runs=(5,))[0]
+    mapped = robustness_map(problem, x, (1.0, 3.0), (0.5, 1.0, 2.0))
+    assert mapped.J.shape == (2, 3) and mapped.bounds == {"shaft_torque_peak": 3.0}
+    for i, inertia in enumerate((1.0, 3.0)):
+        for j, factor in enumerate((0.5, 1.0, 2.0)):
+            one = Problem.from_dict(
+                {"structure": 1, "scenario": SHORT,
+                 "scenarios": {"inertia": [inertia], "plant.Tc": [factor * 0.0026]},
+                 "limits": {"shaft_torque_peak": 3.0, "min_damping": 0.0}}
+            )  # fmt: skip
+            scored = one.evaluate(x[None, :])
+            assert scored.limits is not None
+            assert mapped.J[i, j] == scored.J[0] and mapped.stable[i, j] == scored.stable[0]
+            for name in ("shaft_torque_peak", "min_damping"):
+                assert mapped.limits[name][i, j] == scored.limits.values[name][0]
+    assert set(mapped.to_dict()["limits"]) == {
+        "torque_peak", "shaft_torque_peak", "overshoot", "settling_time",
+        "time_at_torque_limit", "min_damping",
+    }  # fmt: skip
