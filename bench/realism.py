@@ -36,7 +36,7 @@ from drivetune.engine.simulation import (  # noqa: E402
     scenario_signals,
 )
 from tests.engine._cases import s1, s3  # noqa: E402
-from tests.reference_bench import bench_reference_response  # noqa: E402
+from tests.reference_bench import bench_reference_of  # noqa: E402
 
 RATED_SPEED = 157.08
 SHORT = Scenario(horizon=0.3, load_time=0.15)
@@ -99,23 +99,7 @@ def accuracy() -> None:
         X = gains_vector(structure, gains)[None, :]
         _, _, noise = scenario_signals(scenario, len(SCALES))
         refs = [
-            bench_reference_response(
-                structure,
-                gains,
-                scale,
-                scenario,
-                noise[lane],
-                Dc=plant.Dc,
-                b1=plant.b1,
-                b2=plant.b2,
-                c1=plant.c1,
-                c2=plant.c2,
-                width=plant.friction_width,
-                Ti=plant.Ti,
-                pulses=scenario.encoder_pulses,
-                rated_speed=scenario.rated_speed,
-                delay_samples=scenario.delay_samples,
-            )  # fmt: skip
+            bench_reference_of(structure, gains, scale, plant, scenario, noise[lane])
             for lane, scale in enumerate(SCALES)
         ]
         row = []

@@ -138,3 +138,14 @@ def bench_reference_response(
     out["t"] = np.arange(N) * Ts
     out["load"] = mL
     return out
+
+
+def bench_reference_of(structure: int, gains, t2_scale: float, plant, scenario, noise=None):
+    """:func:`bench_reference_response` with the effects read from an engine ``Plant`` and
+    ``Scenario`` (their MODEL.md section 13 fields)."""
+    return bench_reference_response(
+        structure, gains, t2_scale, scenario, noise, Dc=plant.Dc, b1=plant.b1, b2=plant.b2,
+        c1=plant.c1, c2=plant.c2, width=plant.friction_width, Ti=plant.Ti,
+        pulses=scenario.encoder_pulses, rated_speed=scenario.rated_speed,
+        delay_samples=scenario.delay_samples,
+    )  # fmt: skip

@@ -201,23 +201,7 @@ class Plant(_Validated):
     Ti: float = 0.0
 
     def __post_init__(self) -> None:
-        _check_ranges(
-            self,
-            "plant",
-            (
-                "T1",
-                "T2n",
-                "Tc",
-                "torque_limit",
-                "Dc",
-                "b1",
-                "b2",
-                "c1",
-                "c2",
-                "friction_width",
-                "Ti",
-            ),
-        )
+        _check_ranges(self, "plant", ("T1", "T2n", "Tc", "torque_limit", *self.OFF_BY_DEFAULT))
 
     @property
     def coulomb(self) -> bool:

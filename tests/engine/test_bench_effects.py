@@ -24,7 +24,7 @@ from drivetune.engine.simulation import (
     scenario_signals,
     simulate,
 )
-from tests.reference_bench import bench_reference_response
+from tests.reference_bench import bench_reference_of
 
 from ._cases import s1, s3
 
@@ -50,23 +50,7 @@ def worst_deviation(structure: int, gains: dict[str, float], plant: Plant, scena
     _, _, noise = scenario_signals(scenario, len(INERTIAS))
     worst = {}
     for lane, scale in enumerate(INERTIAS):
-        ref = bench_reference_response(
-            structure,
-            gains,
-            scale,
-            scenario,
-            noise[lane],
-            Dc=plant.Dc,
-            b1=plant.b1,
-            b2=plant.b2,
-            c1=plant.c1,
-            c2=plant.c2,
-            width=plant.friction_width,
-            Ti=plant.Ti,
-            pulses=scenario.encoder_pulses,
-            rated_speed=scenario.rated_speed,
-            delay_samples=scenario.delay_samples,
-        )
+        ref = bench_reference_of(structure, gains, scale, plant, scenario, noise[lane])
         for name, key in SIGNALS:
             signal = getattr(response, name)[lane]
             assert np.all(np.isfinite(signal))
