@@ -19,7 +19,13 @@ from typing import Any
 import numpy as np
 
 from drivetune.optimizers.benchmarks import BENCHMARKS
-from drivetune.optimizers.driver import Budget, Objective, OptimizationResult, Progress
+from drivetune.optimizers.driver import (
+    Budget,
+    Constrained,
+    Objective,
+    OptimizationResult,
+    Progress,
+)
 from drivetune.optimizers.errors import OptimizerError
 from drivetune.optimizers.registry import RegisteredOptimizer
 
@@ -64,7 +70,7 @@ class Recorder:
         self.box = np.asarray(box, dtype=np.float64)
         self.batches: list[np.ndarray] = []
 
-    def __call__(self, X: np.ndarray) -> np.ndarray:
+    def __call__(self, X: np.ndarray) -> np.ndarray | Constrained:
         _require(
             X.dtype == np.float64 and X.ndim == 2 and X.shape[1] == self.box.shape[0],
             f"objective called with an array of dtype {X.dtype} and shape {X.shape}, expected "
