@@ -52,6 +52,7 @@ nav:
       - The engine: how-it-works/engine.md
       - The optimisers: how-it-works/optimizers.md
       - The queue: how-it-works/queue.md
+      - "Realism: bench effects, scenario sets, limits": realism.md
       - Architecture: architecture.md
   - Reference:
       - CLI: reference/cli.md

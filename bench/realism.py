@@ -17,7 +17,6 @@ import argparse
 import dataclasses
 import os
 import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -74,21 +73,6 @@ COST_CASES = {
     ),
 }  # fmt: skip
 SCALES = (1.0, 3.6)
-
-
-def header() -> str:
-    cpu = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
-    model = next((line.split(":", 1)[1].strip() for line in cpu.splitlines()
-                  if line.startswith("Model name")), "?")  # fmt: skip
-    commit = subprocess.run(
-        ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True
-    ).stdout.strip()
-    load = " ".join(f"{v:.1f}" for v in os.getloadavg())
-    return (
-        f"# {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, commit {commit}; {model} "
-        f"(AMD EPYC family 25 model 17, Zen 4, AVX-512), 2 cores under KVM, shared with other "
-        f"engineers' work; load average {load}"
-    )
 
 
 def accuracy() -> None:
@@ -159,7 +143,6 @@ def main() -> int:
     parser.add_argument("--batch", type=int, default=256)
     parser.add_argument("--rounds", type=int, default=7)
     args = parser.parse_args()
-    print(header())
     accuracy()
     cost(args.batch, args.rounds)
     print(f"# load average at the end {' '.join(f'{v:.1f}' for v in os.getloadavg())}")
@@ -167,4 +150,6 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from bench.provenance import measured
+
+    raise SystemExit(measured(main))

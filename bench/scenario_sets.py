@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -38,20 +37,6 @@ TC = 0.0026
 SET = {"inertia": [1.0, 3.0, 6.0, 10.0], "plant.Tc": [0.5 * TC, TC, 2.0 * TC]}
 BEST_KNOWN = {1: 0.5820, 3: 0.5771}
 OPTIMIZERS = ("auto", "cmaes", "bioa", "pso", "gwo", "de")
-
-
-def header() -> str:
-    cpu = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
-    model = next((line.split(":", 1)[1].strip() for line in cpu.splitlines()
-                  if line.startswith("Model name")), "?")  # fmt: skip
-    commit = subprocess.run(
-        ["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True
-    ).stdout.strip()
-    return (
-        f"# {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, commit {commit}; {model} "
-        f"(AMD EPYC family 25 model 17, Zen 4, AVX-512), 2 cores under KVM, shared with other "
-        f"engineers' work; load average {' '.join(f'{v:.1f}' for v in os.getloadavg())}"
-    )
 
 
 def cost(batch: int, rounds: int) -> None:
@@ -142,7 +127,6 @@ def main() -> int:
     parser.add_argument("--runs", type=int, default=12)
     args = parser.parse_args()
     os.environ.setdefault("DRIVETUNE_ENGINE_THREADS", "1")
-    print(header())
     if args.part in ("cost", "all"):
         cost(args.batch, args.rounds)
     if args.part in ("worst", "all"):
@@ -154,4 +138,6 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from bench.provenance import measured
+
+    raise SystemExit(measured(main))
