@@ -1,7 +1,15 @@
-"""Fixed-budget quality of the recommended tuner (``auto``) against CMA-ES on drive problems.
+"""Fixed-budget quality of the recommended tuner (``auto``) against its peers on drive problems.
 
-For every problem (the paper's default on Structures 1 and 3, and variants: another structure,
-another plant, narrower and wider bounds, another scenario) and every optimiser, runs ``--runs``
+``--suite paper`` (the default) holds the problems ``auto`` was first designed on: the paper's
+default on Structures 1, 2 and 3, and five variants. ``--suite design`` and ``--suite held-out``
+are the two parts of the held-out suite (``--suite suite``: both), 18 variants fixed before
+``auto`` was redesigned: every structure, Structure 3 with lag and with transport delay, other
+plants, observer bandwidths, noise on the measured speed, squared errors, other scenarios,
+narrow and wide boxes. ``auto`` was tuned on the design part only; the held-out part was first
+run with ``auto`` once its design was frozen.
+
+For every problem and every optimiser (registered names, or ``tpe``: Optuna's TPE sampler at
+its defaults, a benchmark-only peer), runs ``--runs``
 independent seeded runs at each budget (a separate run per budget: ``auto`` plans its phases
 from the budget) and prints the worst and median gap ``J / J_best − 1`` and how many runs lie
 within 0.1 % and 0.01 % of ``J_best``. Run seeds are ``SeedSequence(--seed).spawn(--runs)``,
@@ -11,30 +19,45 @@ the seeds ``drivetune tune --seed`` gives its runs.
 (``cmaes`` and ``de`` at ``--reference-budget`` evaluations, several seeds) and of every run of
 the table. The reference runs are listed with their J, so the best known value can be checked.
 
+With ``auto`` and all of :data:`PEERS` among the optimisers, a last table judges ``auto``'s
+targets at every budget (see :func:`verdict`). TPE's cost per trial grows with its trials, so
+above ``--tpe-budget-cap`` evaluations it runs only ``--tpe-runs`` seeds (the first ones).
+Runs are spread over ``--jobs`` worker processes; results do not depend on it.
+
 Examples
 --------
     .venv/bin/python bench/auto_tuner.py | tee bench/results/auto_tuner.txt
+    .venv/bin/python bench/auto_tuner.py --suite suite --optimizers auto,cmaes,tpe,de \
+        --jobs 2 --tpe-runs 4 | tee bench/results/auto_suite.txt
     .venv/bin/python bench/auto_tuner.py --problems s1,s3 --budgets 300 --runs 12
     .venv/bin/python bench/auto_tuner.py --optimizers auto --config global_fraction=0.5
 """
 
 from __future__ import annotations
 
-import argparse
-import os
-import platform
 import sys
-import time
-from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
-import numpy as np
+# Run as a script, this directory comes first on sys.path, where bench/queue.py would shadow the
+# standard library's queue module (concurrent.futures needs the real one).
+if sys.path and Path(sys.path[0]).resolve() == Path(__file__).resolve().parent:
+    del sys.path[0]
 
-from drivetune.engine import Problem
-from drivetune.optimizers import Budget, minimize, parse_config_overrides
+import argparse  # noqa: E402
+import os  # noqa: E402
+import platform  # noqa: E402
+import subprocess  # noqa: E402
+import time  # noqa: E402
+from collections.abc import Sequence  # noqa: E402
+from concurrent.futures import Executor, ProcessPoolExecutor  # noqa: E402
+from typing import Any  # noqa: E402
 
-PROBLEMS: dict[str, tuple[str, dict[str, Any]]] = {
+import numpy as np  # noqa: E402
+
+from drivetune.engine import Problem  # noqa: E402
+from drivetune.optimizers import Budget, minimize, parse_config_overrides  # noqa: E402
+
+PAPER: dict[str, tuple[str, dict[str, Any]]] = {
     "s1": ("Structure 1, the paper's problem", {"structure": 1}),
     "s3": ("Structure 3, the paper's problem", {"structure": 3}),
     "s2": ("Structure 2, the paper's problem", {"structure": 2}),
@@ -70,15 +93,164 @@ PROBLEMS: dict[str, tuple[str, dict[str, Any]]] = {
         },
     ),
 }
+"""The problems ``auto`` was designed on: the paper's, and the first variants."""
+
+_WIDE = {"kp": [0, 60], "ki": [0, 600], "k1": [-1, 1]}
+"""A wide box's common gains: twice the default widths."""
+
+DESIGN: dict[str, tuple[str, dict[str, Any]]] = {
+    "s2-light": (
+        "Structure 2, light drive (T1 0.1 s, T2n 0.15 s, Tc 0.0015 s)",
+        {"structure": 2, "plant": {"T1": 0.1, "T2n": 0.15, "Tc": 0.0015}},
+    ),
+    "s3-transport": (
+        "Structure 3, transport delay",
+        {"structure": 3, "delay": "transport"},
+    ),
+    "s1-observer-slow": (
+        "Structure 1, slow observer (omega 45 rad/s)",
+        {"structure": 1, "observer": {"omega": 45.0}},
+    ),
+    "s1-noise": (
+        "Structure 1, noise sigma 0.01 p.u. on the measured speed",
+        {"structure": 1, "scenario": {"noise_sigma": 0.01}},
+    ),
+    "s3-squared": ("Structure 3, squared errors", {"structure": 3, "error": "squared"}),
+    "s2-scenario": (
+        "Structure 2, 0.25 p.u. reference step, half load at 0.6 s, 1.2 s horizon",
+        {
+            "structure": 2,
+            "scenario": {"wref": 0.25, "load": 0.5, "load_time": 0.6, "horizon": 1.2},
+        },
+    ),
+    "s3-narrow": (
+        "Structure 3, narrow box (kp 15-30, ki 100-250, k1 -0.5-0, k7 ±0.005, td 0.05-0.203)",
+        {
+            "structure": 3,
+            "bounds": {
+                "kp": [15, 30],
+                "ki": [100, 250],
+                "k1": [-0.5, 0],
+                "k7": [-0.005, 0.005],
+                "td": [0.05, 0.203],
+            },
+        },
+    ),
+    "s1-long-soft": (
+        "Structure 1, soft shaft (Tc 0.008 s), 4 s horizon, load at 2 s",
+        {"structure": 1, "plant": {"Tc": 0.008}, "scenario": {"horizon": 4.0, "load_time": 2.0}},
+    ),
+}
+"""The held-out suite's design part: ``auto`` may be tuned on these."""
+
+HELD_OUT: dict[str, tuple[str, dict[str, Any]]] = {
+    "s3-lag-heavy": (
+        "Structure 3 (lag), heavy drive (T1 0.35 s, T2n 0.9 s, Tc 0.004 s)",
+        {"structure": 3, "delay": "lag", "plant": {"T1": 0.35, "T2n": 0.9, "Tc": 0.004}},
+    ),
+    "s2-observer-fast": (
+        "Structure 2, fast observer (omega 180 rad/s, xi 0.7)",
+        {"structure": 2, "observer": {"omega": 180.0, "xi": 0.7}},
+    ),
+    "s1-squared-wide": (
+        "Structure 1, squared errors, wide box (kp 0-60, ki 0-600, k1 ±1, k4 ±0.1)",
+        {"structure": 1, "error": "squared", "bounds": {**_WIDE, "k4": [-0.1, 0.1]}},
+    ),
+    "s3-transport-noise": (
+        "Structure 3, transport delay, T2n 0.5 s, noise sigma 0.005 p.u.",
+        {
+            "structure": 3,
+            "delay": "transport",
+            "plant": {"T2n": 0.5},
+            "scenario": {"noise_sigma": 0.005},
+        },
+    ),
+    "s1-stiff": (
+        "Structure 1, stiff shaft, small motor (T1 0.15 s, Tc 0.001 s)",
+        {"structure": 1, "plant": {"T1": 0.15, "Tc": 0.001}},
+    ),
+    "s2-wide": (
+        "Structure 2, wide box (kp 0-60, ki 0-600, k1 ±1, k7 ±0.02)",
+        {"structure": 2, "bounds": {**_WIDE, "k7": [-0.02, 0.02]}},
+    ),
+    "s3-lag-soft": (
+        "Structure 3 (lag), soft shaft (Tc 0.01 s, T2n 0.4 s), observer omega 60 rad/s",
+        {
+            "structure": 3,
+            "delay": "lag",
+            "plant": {"T2n": 0.4, "Tc": 0.01},
+            "observer": {"omega": 60.0},
+        },
+    ),
+    "s2-squared-noise": (
+        "Structure 2, squared errors, noise sigma 0.01 p.u.",
+        {"structure": 2, "error": "squared", "scenario": {"noise_sigma": 0.01}},
+    ),
+    "s3-transport-scenario": (
+        "Structure 3, transport delay, 0.05 p.u. reference step, rated load at 0.5 s, 1 s horizon",
+        {
+            "structure": 3,
+            "delay": "transport",
+            "scenario": {"wref": 0.05, "load": 1.0, "load_time": 0.5, "horizon": 1.0},
+        },
+    ),
+    "s1-narrow-light": (
+        "Structure 1, light drive (T1 0.12 s, T2n 0.2 s), narrow box (kp 5-20, ki 50-150, "
+        "k1 ±0.2, k4 ±0.02)",
+        {
+            "structure": 1,
+            "plant": {"T1": 0.12, "T2n": 0.2},
+            "bounds": {"kp": [5, 20], "ki": [50, 150], "k1": [-0.2, 0.2], "k4": [-0.02, 0.02]},
+        },
+    ),
+}
+"""The held-out suite's held-out part: fixed with the split before ``auto`` was changed, and
+not run with ``auto`` until its design was frozen (``auto`` is judged on it, never tuned on it)."""
+
+SUITES: dict[str, dict[str, tuple[str, dict[str, Any]]]] = {
+    "paper": PAPER,
+    "design": DESIGN,
+    "held-out": HELD_OUT,
+    "suite": {**DESIGN, **HELD_OUT},
+}
+"""``--suite``: the paper's problems, either part of the held-out suite, or both."""
 
 REFERENCE = (("cmaes", (0, 1, 2)), ("de", (0, 1)))
 """Long reference runs per problem: optimiser and the seeds of ``default_rng(seed)``."""
+
+PEERS = ("cmaes", "tpe", "de")
+"""The peers ``auto``'s targets are judged against (``tpe``: Optuna's, benchmark-only)."""
+
+_SEED_LIMIT = 2**32
+"""Optuna's samplers take integer seeds in ``[0, 2**32)``."""
+
+
+def tpe_run(problem: Problem, budget: int, rng: np.random.Generator) -> float:
+    """Best J of Optuna's TPE sampler at its defaults, one trial per evaluation.
+
+    A benchmark-only peer (optuna is a dev dependency): the sampler's seed is drawn from ``rng``.
+    """
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    sampler = optuna.samplers.TPESampler(seed=int(rng.integers(_SEED_LIMIT)))
+    study = optuna.create_study(sampler=sampler)
+    best = np.inf
+    for _ in range(budget):
+        trial = study.ask()
+        x = np.array([[trial.suggest_float(name, lo, hi) for name, lo, hi in problem.bounds]])
+        value = float(problem.batch_objective(x)[0])
+        study.tell(trial, value)
+        best = min(best, value)
+    return best
 
 
 def run_once(
     problem: Problem, name: str, budget: int, rng: np.random.Generator, config: dict[str, Any]
 ) -> float:
-    """J of one run of ``name`` on ``problem``."""
+    """J of one run of ``name`` (a registered optimiser, or ``tpe``) on ``problem``."""
+    if name == "tpe":
+        return tpe_run(problem, budget, rng)
     result = minimize(
         name,
         problem.batch_objective,
@@ -90,35 +262,58 @@ def run_once(
     return float(result.fun)
 
 
-def reference_runs(problem: Problem, budget: int) -> list[tuple[str, int, float]]:
-    """``(optimiser, seed, J)`` of the long reference runs."""
-    return [
-        (name, seed, run_once(problem, name, budget, np.random.default_rng(seed), {}))
-        for name, seeds in REFERENCE
-        for seed in seeds
-    ]
+Task = tuple[str, str, int, int, bool]
+"""``(problem key, optimiser, budget, seed index, reference?)``: one run of the benchmark."""
+
+_PROBLEMS: dict[str, Problem] = {}
+"""Per worker process: the problems built so far, by key."""
 
 
-def table_runs(
-    problem: Problem,
+def _run_task(task: Task, data: dict[str, Any], seed: int, runs: int, configs: Any) -> float:
+    key, name, budget, index, reference = task
+    problem = _PROBLEMS.get(key)
+    if problem is None:
+        problem = _PROBLEMS[key] = Problem.from_dict(data)
+    if reference:
+        return run_once(problem, name, budget, np.random.default_rng(index), {})
+    rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(runs)[index])
+    return run_once(problem, name, budget, rng, configs.get(name, {}))
+
+
+def problem_runs(
+    pool: Executor,
+    key: str,
+    data: dict[str, Any],
     names: Sequence[str],
-    budgets: Sequence[int],
-    runs: int,
-    seed: int,
+    args: argparse.Namespace,
     configs: dict[str, dict[str, Any]],
-) -> dict[tuple[str, int], np.ndarray]:
-    """Final J of every run, by ``(optimiser, budget)``."""
-    seeds = np.random.SeedSequence(seed).spawn(runs)
-    return {
-        (name, budget): np.array(
-            [
-                run_once(problem, name, budget, np.random.default_rng(s), configs.get(name, {}))
-                for s in seeds
-            ]
+) -> tuple[list[tuple[str, int, float]], dict[tuple[str, int], np.ndarray]]:
+    """The reference runs ``(optimiser, seed, J)`` and the table's J by ``(optimiser, budget)``.
+
+    ``tpe`` runs only its first ``--tpe-runs`` seeds above ``--tpe-budget-cap`` evaluations.
+    """
+    tasks: list[Task] = [
+        (key, name, args.reference_budget, s, True) for name, seeds in REFERENCE for s in seeds
+    ]
+    for name in names:
+        for budget in args.budgets:
+            runs = args.runs
+            if name == "tpe" and budget > args.tpe_budget_cap:
+                runs = min(runs, args.tpe_runs)
+            tasks += [(key, name, budget, i, False) for i in range(runs)]
+    values = list(
+        pool.map(
+            _run_task,
+            tasks,
+            *zip(*[(data, args.seed, args.runs, configs)] * len(tasks), strict=True),
         )
-        for name in names
-        for budget in budgets
-    }
+    )
+    references = [(t[1], t[3], j) for t, j in zip(tasks, values, strict=True) if t[4]]
+    table: dict[tuple[str, int], list[float]] = {}
+    for t, j in zip(tasks, values, strict=True):
+        if not t[4]:
+            table.setdefault((t[1], t[2]), []).append(j)
+    return references, {cell: np.array(v) for cell, v in table.items()}
 
 
 def gap_row(values: np.ndarray, best: float) -> list[str]:
@@ -133,14 +328,83 @@ def gap_row(values: np.ndarray, best: float) -> list[str]:
     ]
 
 
+SMALL_BUDGET = 100
+"""At this budget no run of ``auto`` may be more than :data:`SMALL_BUDGET_GAP` off."""
+
+SMALL_BUDGET_GAP = 0.05
+
+GAP_RESOLUTION = 1e-9
+"""Gaps this close compare as equal: the reference runs agree to 10 digits, no closer."""
+
+
+def verdict(gaps: dict[str, np.ndarray], budget: int) -> tuple[list[str], bool]:
+    """The targets of ``auto`` at one budget of one problem: cells of the row, and all met.
+
+    Median gap at most plain CMA-ES's; worst gap at most 1.5 × the best peer's worst; at
+    :data:`SMALL_BUDGET`, worst gap at most 5 % or, where no peer has every run within 5 %, at
+    most the best peer's worst.
+    """
+    auto = gaps["auto"]
+    worst = {p: float(gaps[p].max()) for p in PEERS if p in gaps}
+    best_peer = min(worst, key=worst.__getitem__)
+    median_ok = float(np.median(auto)) <= float(np.median(gaps["cmaes"])) + GAP_RESOLUTION
+    worst_ok = auto.max() <= 1.5 * worst[best_peer] + GAP_RESOLUTION
+    cells = [
+        f"{100 * np.median(auto):.4f} % vs {100 * np.median(gaps['cmaes']):.4f} %"
+        + ("" if median_ok else " ✗"),
+        f"{100 * auto.max():.4f} % vs 1.5 × {100 * worst[best_peer]:.4f} % ({best_peer})"
+        + ("" if worst_ok else " ✗"),
+    ]
+    small_ok = True
+    if budget == SMALL_BUDGET:
+        limit = SMALL_BUDGET_GAP if worst[best_peer] <= SMALL_BUDGET_GAP else worst[best_peer]
+        small_ok = auto.max() <= limit + GAP_RESOLUTION
+        cells.append(f"≤ {100 * limit:.2f} %" + ("" if small_ok else " ✗"))
+    else:
+        cells.append("—")
+    return cells, median_ok and worst_ok and small_ok
+
+
+def machine() -> str:
+    """CPU model and count (``lscpu``), and the commit the benchmark ran on."""
+    try:
+        lscpu = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
+        fields = dict(
+            (k.strip(), v.strip()) for k, _, v in (ln.partition(":") for ln in lscpu.splitlines())
+        )
+        cpu = (
+            f"{fields.get('Model name', '?')} (family {fields.get('CPU family', '?')} model "
+            f"{fields.get('Model', '?')}), {fields.get('CPU(s)', '?')} CPUs, "
+            f"{fields.get('Hypervisor vendor', 'no')} hypervisor"
+        )
+    except (OSError, subprocess.CalledProcessError):
+        cpu = "lscpu unavailable"
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        commit = "?"
+    return f"{cpu}; commit {commit}"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--problems", default=",".join(PROBLEMS), help="comma-separated keys")
-    parser.add_argument("--optimizers", default="cmaes,auto")
+    parser.add_argument("--suite", choices=list(SUITES), default="paper")
+    parser.add_argument("--problems", default="", help="comma-separated keys (all of the suite)")
+    parser.add_argument("--optimizers", default="cmaes,auto", help="registered names, or tpe")
     parser.add_argument("--budgets", type=int, nargs="+", default=[100, 300, 1000])
     parser.add_argument("--runs", type=int, default=12)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--reference-budget", type=int, default=20000)
+    parser.add_argument("--jobs", type=int, default=1, help="worker processes")
+    parser.add_argument(
+        "--tpe-runs",
+        type=int,
+        default=12,
+        help="tpe's runs at budgets above --tpe-budget-cap (TPE's cost grows with its trials)",
+    )
+    parser.add_argument("--tpe-budget-cap", type=int, default=300)
     parser.add_argument(
         "--config",
         action="append",
@@ -154,35 +418,60 @@ def main(argv: Sequence[str] | None = None) -> int:
     for item in args.config:
         name, _, text = item.partition(":")
         configs[name] = parse_config_overrides(text, name)
-    keys = [k for k in args.problems.split(",") if k]
+    suite = SUITES[args.suite]
+    keys = [k for k in args.problems.split(",") if k] or list(suite)
+    judged = "auto" in names and all(p in names for p in PEERS)
 
     print(
-        f"# auto_tuner: {args.runs} runs (seed {args.seed}), budgets {args.budgets}, "
-        f"optimisers {names} {configs or ''}"
+        f"# auto_tuner --suite {args.suite}: {args.runs} runs (seed {args.seed}), budgets "
+        f"{args.budgets}, optimisers {names} {configs or ''}"
+        + (
+            f"; tpe {args.tpe_runs} runs above {args.tpe_budget_cap} evaluations"
+            if "tpe" in names
+            else ""
+        )
     )
+    print(f"# {machine()}; {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
     print(
-        f"# python {platform.python_version()}, load average at start "
-        f"{' '.join(f'{v:.2f}' for v in os.getloadavg())}"
+        f"# python {platform.python_version()}, {args.jobs} worker process(es), load average at "
+        f"start {' '.join(f'{v:.2f}' for v in os.getloadavg())}"
     )
     started = time.perf_counter()
-    for key in keys:
-        label, data = PROBLEMS[key]
-        problem = Problem.from_dict(data)
-        references = reference_runs(problem, args.reference_budget)
-        values = table_runs(problem, names, args.budgets, args.runs, args.seed, configs)
-        best = min(min(j for _, _, j in references), min(float(v.min()) for v in values.values()))
-        print(f"\n## {key}: {label}\n")
-        print(f"problem: {data}")
+    rows: list[str] = []
+    met = 0
+    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        for key in keys:
+            label, data = suite[key]
+            references, values = problem_runs(pool, key, data, names, args, configs)
+            best = min(
+                min(j for _, _, j in references), min(float(v.min()) for v in values.values())
+            )
+            print(f"\n## {key}: {label}\n")
+            print(f"problem: {data}")
+            print(
+                f"reference runs ({args.reference_budget} evaluations): "
+                + ", ".join(f"{n} seed {s}: {j:.10f}" for n, s, j in references)
+            )
+            print(f"best known J: {best:.10f}\n")
+            print("| optimiser | budget | worst gap | median gap | within 0.1 % | within 0.01 % |")
+            print("|---|---|---|---|---|---|")
+            for (name, budget), v in values.items():
+                print(f"| {name} | {budget} | " + " | ".join(gap_row(v, best)) + " |")
+            if judged:
+                for budget in args.budgets:
+                    gaps = {n: values[(n, budget)] / best - 1.0 for n in names}
+                    cells, ok = verdict(gaps, budget)
+                    met += ok
+                    rows.append(f"| {key} | {budget} | " + " | ".join(cells) + " |")
+            sys.stdout.flush()
+    if judged:
+        print(f"\n## targets of auto: {met} of {len(rows)} cells met (✗: missed)\n")
         print(
-            f"reference runs ({args.reference_budget} evaluations): "
-            + ", ".join(f"{n} seed {s}: {j:.10f}" for n, s, j in references)
+            "| problem | budget | median: auto vs cmaes | worst: auto vs 1.5 × best peer | "
+            "at 100: worst auto within |"
         )
-        print(f"best known J: {best:.10f}\n")
-        print("| optimiser | budget | worst gap | median gap | within 0.1 % | within 0.01 % |")
-        print("|---|---|---|---|---|---|")
-        for (name, budget), v in values.items():
-            print(f"| {name} | {budget} | " + " | ".join(gap_row(v, best)) + " |")
-        sys.stdout.flush()
+        print("|---|---|---|---|---|")
+        print("\n".join(rows))
     print(
         f"\n# {time.perf_counter() - started:.0f} s; load average at end "
         f"{' '.join(f'{v:.2f}' for v in os.getloadavg())}"
