@@ -21,14 +21,16 @@ the table. The reference runs are listed with their J, so the best known value c
 
 With ``auto`` and all of :data:`PEERS` among the optimisers, a last table judges ``auto``'s
 targets at every budget (see :func:`verdict`). TPE's cost per trial grows with its trials, so
-above ``--tpe-budget-cap`` evaluations it runs only ``--tpe-runs`` seeds (the first ones).
+``--tpe-runs`` can give it fewer runs (its first seeds) at the larger budgets, or none: a worst
+gap of fewer runs is no worse, so that only makes ``auto``'s worst-gap target stricter; a
+budget without TPE runs judges ``auto`` against the other peers.
 Runs are spread over ``--jobs`` worker processes; results do not depend on it.
 
 Examples
 --------
     .venv/bin/python bench/auto_tuner.py | tee bench/results/auto_tuner.txt
     .venv/bin/python bench/auto_tuner.py --suite suite --optimizers auto,cmaes,tpe,de \
-        --jobs 2 --tpe-runs 4 | tee bench/results/auto_suite.txt
+        --jobs 2 --reference-budget 5000 --tpe-runs 12 2 0 | tee bench/results/auto_suite.txt
     .venv/bin/python bench/auto_tuner.py --problems s1,s3 --budgets 300 --runs 12
     .venv/bin/python bench/auto_tuner.py --optimizers auto --config global_fraction=0.5
 """
@@ -290,16 +292,16 @@ def problem_runs(
 ) -> tuple[list[tuple[str, int, float]], dict[tuple[str, int], np.ndarray]]:
     """The reference runs ``(optimiser, seed, J)`` and the table's J by ``(optimiser, budget)``.
 
-    ``tpe`` runs only its first ``--tpe-runs`` seeds above ``--tpe-budget-cap`` evaluations.
+    ``tpe`` runs only its first ``--tpe-runs`` seeds (one count per budget, the last repeated).
     """
     tasks: list[Task] = [
         (key, name, args.reference_budget, s, True) for name, seeds in REFERENCE for s in seeds
     ]
     for name in names:
-        for budget in args.budgets:
+        for position, budget in enumerate(args.budgets):
             runs = args.runs
-            if name == "tpe" and budget > args.tpe_budget_cap:
-                runs = min(runs, args.tpe_runs)
+            if name == "tpe":
+                runs = min(runs, args.tpe_runs[min(position, len(args.tpe_runs) - 1)])
             tasks += [(key, name, budget, i, False) for i in range(runs)]
     values = list(
         pool.map(
@@ -401,10 +403,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--tpe-runs",
         type=int,
-        default=12,
-        help="tpe's runs at budgets above --tpe-budget-cap (TPE's cost grows with its trials)",
+        nargs="+",
+        default=[12],
+        help="tpe's runs at each budget, the last repeated (TPE's cost grows with its trials)",
     )
-    parser.add_argument("--tpe-budget-cap", type=int, default=300)
     parser.add_argument(
         "--config",
         action="append",
@@ -420,16 +422,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         configs[name] = parse_config_overrides(text, name)
     suite = SUITES[args.suite]
     keys = [k for k in args.problems.split(",") if k] or list(suite)
-    judged = "auto" in names and all(p in names for p in PEERS)
+    judged = "auto" in names and "cmaes" in names and any(p in names for p in PEERS)
 
     print(
         f"# auto_tuner --suite {args.suite}: {args.runs} runs (seed {args.seed}), budgets "
         f"{args.budgets}, optimisers {names} {configs or ''}"
-        + (
-            f"; tpe {args.tpe_runs} runs above {args.tpe_budget_cap} evaluations"
-            if "tpe" in names
-            else ""
-        )
+        + (f"; tpe runs {args.tpe_runs} at budgets {args.budgets}" if "tpe" in names else "")
     )
     print(f"# {machine()}; {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
     print(
@@ -459,7 +457,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f"| {name} | {budget} | " + " | ".join(gap_row(v, best)) + " |")
             if judged:
                 for budget in args.budgets:
-                    gaps = {n: values[(n, budget)] / best - 1.0 for n in names}
+                    gaps = {
+                        n: values[(n, budget)] / best - 1.0 for n in names if (n, budget) in values
+                    }
                     cells, ok = verdict(gaps, budget)
                     met += ok
                     rows.append(f"| {key} | {budget} | " + " | ".join(cells) + " |")

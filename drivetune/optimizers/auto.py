@@ -1,32 +1,35 @@
-"""The recommended tuner: a CMA-ES global phase, then a bound-constrained L-BFGS-B polish.
+"""The recommended tuner: plain CMA-ES with a safeguarded L-BFGS-B polish of its best point.
 
-Chosen by measurement (``bench/auto_tuner.py``, results in ``bench/results/auto_tuner.txt``):
-on the drive problem the optimum sits on the box's walls (``kp`` at its upper bound, on
-Structure 3 ``k1`` at its lower one) and J is smooth at the scale of the targets (0.1 %, 0.01 %),
-so a gradient method with bounds finishes in a few dozen gradients what an evolution strategy
-needs hundreds of generations for. Everything runs in the box normalised to ``[0, 1]^d`` and
-every candidate goes through the shared driver, so the budget, history and callback behave as
-for every optimiser:
+Chosen by measurement on the design part of the held-out suite (``bench/auto_tuner.py --suite
+design``; results and the held-out part in ``bench/results/auto_suite.txt``, ``docs/auto.md``).
+On the drive problem the optimum often sits on the box's walls and J is smooth at the scale of
+the targets, so a bounded gradient method finishes in a few dozen gradients what an evolution
+strategy needs hundreds of generations for; on staircase (transport delay) or noisy landscapes
+it does not, and the evolution strategy must keep the budget. Everything runs in the box
+normalised to ``[0, 1]^d`` and every candidate goes through the shared driver, so the budget,
+history and callback behave as for every optimiser:
 
-1. **global phase** — CMA-ES (:mod:`drivetune.optimizers.cmaes`, the ``cmaes`` package) from a
-   mean drawn in the central ``mean_region`` of the box with step ``sigma0``, for
-   ``global_fraction`` of the remaining budget or until the library's ``should_stop()``;
-2. **polish** — ``scipy.optimize.minimize(method="L-BFGS-B")`` from the best point found so far,
+1. **evolution** — IPOP CMA-ES exactly as the registry's ``cmaes`` runs it (the same strategy,
+   restarts and draws from ``run.rng``), for ``global_fraction`` of the budget;
+2. **polish** — ``scipy.optimize.minimize(method="L-BFGS-B")`` from the best point so far,
    bounds ``[0, 1]^d``; each value-and-gradient request is **one batch** of ``d + 1``
    candidates (the point and a forward difference of ``step`` per coordinate, a backward one
-   where the forward step would leave the box), i.e. one iteration of the history;
-3. when the polish converges (relative decrease below ``polish_ftol``, or its line search
-   fails) with budget left, back to 1 with a fresh mean and ``population_growth`` times the
-   population (IPOP-style), polishing again; the best point of all phases is the result.
+   where the forward step would leave the box), i.e. one iteration of the history. It ends
+   when it converges (relative decrease below ``polish_ftol``), when its line search fails, or
+   when ``polish_patience`` requests in a row have not lowered its best value (the safeguard);
+3. back to the **same** CMA-ES, which goes on where it stopped for ``global_fraction`` of the
+   remaining budget at a time, and a new polish whenever it has found a better point.
 
-A request whose batch the budget truncates ends the run (the driver already holds the best
-point). All randomness comes from ``run.rng`` (means, and the integer seed of each CMA-ES start);
-L-BFGS-B is deterministic.
+The polish draws nothing from ``run.rng`` and tells the strategy nothing, so the evolution
+strategy's batches inside ``auto`` are plain CMA-ES's, generation for generation, with the
+polish's batches in between. A request whose batch the budget truncates ends the run (the
+driver already holds the best point).
 """
 
 from __future__ import annotations
 
 import dataclasses
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -35,11 +38,14 @@ from drivetune.optimizers.config import MAX_POPULATION, OptimizerConfig, option
 from drivetune.optimizers.driver import RunState
 from drivetune.optimizers.unwind import call_library, score_or_unwind
 
+if TYPE_CHECKING:
+    from cmaes import CMA
+
 __all__ = ["Config", "search", "CITATION", "DESCRIPTION"]
 
 DESCRIPTION = (
-    "Recommended for the best gains: CMA-ES global phase, then an L-BFGS-B polish with "
-    "bounds, restarts, all in one budget"
+    "Recommended for the best gains: plain IPOP CMA-ES with a safeguarded L-BFGS-B polish of "
+    "its best point, resumed in turns, all in one budget"
 )
 CITATION = (
     "Hansen, N.; Ostermeier, A. Completely Derandomized Self-Adaptation in Evolution "
@@ -57,7 +63,7 @@ class Config(OptimizerConfig):
 
     population: int = option(
         8,
-        "CMA-ES population λ of the first global phase (as cmaes' default).",
+        "CMA-ES population λ of the first start (as cmaes' default).",
         minimum=4,
         maximum=MAX_POPULATION,
     )
@@ -75,19 +81,25 @@ class Config(OptimizerConfig):
     )
     global_fraction: float = option(
         0.3,
-        "Share of the remaining budget a global phase may spend before the polish.",
+        "Share of the remaining budget CMA-ES spends before the (next) polish.",
         exclusive_minimum=0.0,
         maximum=1.0,
     )
     population_growth: int = option(
         2,
-        "Each global phase after a converged polish multiplies the population by this.",
+        "IPOP factor: each restart of CMA-ES (its should_stop()) multiplies the population.",
         minimum=1,
     )
     polish_ftol: float = option(
         1e-10,
         "L-BFGS-B's ftol: the polish has converged when J falls by less than this, relatively.",
         minimum=0.0,
+    )
+    polish_patience: int = option(
+        3,
+        "The polish gives up after this many value-and-gradient requests in a row that do not "
+        "improve its best value.",
+        minimum=1,
     )
     step: float = option(
         1e-6,
@@ -97,31 +109,70 @@ class Config(OptimizerConfig):
     )
 
 
-def _global_phase(run: RunState, config: Config, until: int, population: int) -> bool:
-    """CMA-ES until ``should_stop()`` or the next generation would pass ``until`` evaluations.
+class _Evolution:
+    """Plain IPOP CMA-ES, advanced in stretches: the trajectory of :mod:`cmaes`'s ``search``.
 
-    Returns False when the run is over (budget spent or the callback stopped it).
+    The strategy, its restarts (a fresh mean and ``population_growth`` times the population
+    when the library's ``should_stop()`` fires) and the draws from ``run.rng`` are those of the
+    registry's ``cmaes`` at the same configuration, so the evaluations the evolution strategy
+    spends inside ``auto`` follow plain CMA-ES's, generation for generation.
     """
-    strategy = cmaes.new_strategy(
-        run, population=population, sigma0=config.sigma0, mean_region=config.mean_region
-    )
-    while True:
-        unit = np.array([strategy.ask() for _ in range(strategy.population_size)])
-        scores = run.evaluate(cmaes.to_box(run, unit))
-        if not run.end_iteration():
-            return False
-        strategy.tell([(u, float(f)) for u, f in zip(unit, scores, strict=True)])
-        if strategy.should_stop() or run.nfev + strategy.population_size > until:
-            return True
+
+    def __init__(self, run: RunState, config: Config) -> None:
+        self.run = run
+        self.config = config
+        self.population = config.population
+        self.strategy = self._new_strategy()
+
+    def _new_strategy(self) -> CMA:
+        config = self.config
+        return cmaes.new_strategy(
+            self.run,
+            population=self.population,
+            sigma0=config.sigma0,
+            mean_region=config.mean_region,
+        )
+
+    def advance(self, until: int) -> bool:
+        """Generations while the next one fits in ``until`` evaluations (at least one).
+
+        Returns False when the run is over (budget spent or the callback stopped it).
+        """
+        run = self.run
+        while True:
+            strategy = self.strategy
+            unit = np.array([strategy.ask() for _ in range(strategy.population_size)])
+            scores = run.evaluate(cmaes.to_box(run, unit))
+            if not run.end_iteration():
+                return False
+            strategy.tell([(u, float(f)) for u, f in zip(unit, scores, strict=True)])
+            if strategy.should_stop():
+                growth = self.config.population_growth
+                self.population = min(self.population * growth, MAX_POPULATION)
+                self.strategy = self._new_strategy()
+            if run.nfev + self.strategy.population_size > until:
+                return True
+
+
+class _Stalled(Exception):  # noqa: N818 - not an error: the polish gives the budget back
+    """Raised from inside L-BFGS-B when its last requests have not improved its best point."""
 
 
 def _polish(run: RunState, config: Config) -> bool:
-    """L-BFGS-B from the best point so far; False when the run is over."""
+    """L-BFGS-B from the best point so far; False when the run is over.
+
+    The polish ends, giving the rest of the budget back to the evolution strategy, when it has
+    converged, when its line search fails, or when its last ``polish_patience`` requests have
+    not lowered its best value (a line search circling on a noisy or staircase landscape,
+    where forward differences mislead it).
+    """
     from scipy.optimize import minimize as scipy_minimize  # here: the API starts without it
 
     start = (run.best_x - run.lower) / run.width
     d = run.dim
     h = config.step
+    patience = config.polish_patience
+    bests = [run.best_f]
 
     def value_and_gradient(u: np.ndarray) -> tuple[float, np.ndarray]:
         u = np.clip(u, 0.0, 1.0)
@@ -129,29 +180,37 @@ def _polish(run: RunState, config: Config) -> bool:
         points = np.repeat(u[None, :], d + 1, axis=0)
         points[1:][np.arange(d), np.arange(d)] += steps
         f = score_or_unwind(run, cmaes.to_box(run, points))
+        bests.append(min(bests[-1], float(f.min())))
+        if len(bests) > patience and bests[-1 - patience] <= bests[-1]:
+            raise _Stalled
         return float(f[0]), (f[1:] - f[0]) / steps
 
-    finished, _ = call_library(
-        scipy_minimize,
-        value_and_gradient,
-        start,
-        jac=True,
-        method="L-BFGS-B",
-        bounds=[(0.0, 1.0)] * d,
-        options={"maxiter": 10**6, "maxfun": 10**6, "ftol": config.polish_ftol, "gtol": 0.0},
-    )
+    try:
+        finished, _ = call_library(
+            scipy_minimize,
+            value_and_gradient,
+            start,
+            jac=True,
+            method="L-BFGS-B",
+            bounds=[(0.0, 1.0)] * d,
+            options={"maxiter": 10**6, "maxfun": 10**6, "ftol": config.polish_ftol, "gtol": 0.0},
+        )
+    except _Stalled:
+        return True
     return finished
 
 
 def search(run: RunState, config: Config) -> None:
-    """Global CMA-ES phase, then L-BFGS-B polishes the best point; repeat while budget is left."""
-    population = config.population
+    """CMA-ES, then L-BFGS-B from its best point; back to the same CMA-ES when it converges."""
+    evolution = _Evolution(run, config)
+    if not evolution.advance(run.nfev + int(config.global_fraction * run.remaining)):
+        return
+    polished = np.inf
     while True:
-        until = run.nfev + max(int(config.global_fraction * run.remaining), population)
-        if not _global_phase(run, config, until, population):
-            return
-        population *= config.population_growth
-        if run.remaining < run.dim + 1:
-            continue
-        if not _polish(run, config):
+        if run.best_f < polished and run.remaining >= run.dim + 1:
+            if not _polish(run, config):
+                return
+            polished = run.best_f
+        stretch = max(int(config.global_fraction * run.remaining), 1)
+        if not evolution.advance(run.nfev + stretch):
             return

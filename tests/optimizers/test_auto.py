@@ -22,35 +22,63 @@ def run(objective, box, budget: int, seed: int = 2, **config):
     return result, recorder
 
 
-def test_global_phase_then_forward_difference_batches_inside_the_box() -> None:
-    result, recorder = run(wall_objective, BOX, 600)
-    sizes = [b.shape[0] for b in recorder.batches]
-    first_polish = sizes.index(BOX.shape[0] + 1)
-    assert set(sizes[:first_polish]) == {8}
-    spent = 8 * first_polish
-    assert 0.3 * 600 - 8 < spent <= 0.3 * 600 + 8  # global_fraction of the budget
+def _is_difference_batch(batch: np.ndarray, width: np.ndarray, step: float = 1e-6) -> bool:
+    """A polish request: the point, then one ±step (of the box width) move per coordinate."""
+    if batch.shape[0] != batch.shape[1] + 1:
+        return False
+    moves = (batch[1:] - batch[0]) / width
+    diagonal = np.abs(np.diag(moves))
+    return bool(
+        np.allclose(diagonal, step, rtol=1e-6) and not (moves - np.diag(np.diag(moves))).any()
+    )
+
+
+def test_the_evolution_phase_is_plain_cmaes_generation_for_generation() -> None:
+    """Until the first polish, auto sends exactly the candidates the registry's cmaes sends."""
+    _, auto = run(wall_objective, BOX, 600)
+    plain = Recorder(wall_objective, BOX)
+    minimize("cmaes", plain, BOX, budget=Budget(600), rng=np.random.default_rng(2))
     width = BOX[:, 1] - BOX[:, 0]
-    polish = [b for b in recorder.batches[first_polish:] if b.shape[0] == 4]
-    assert len(polish) > 10
+    first_polish = next(i for i, b in enumerate(auto.batches) if _is_difference_batch(b, width))
+    assert first_polish >= 10
+    for ours, theirs in zip(auto.batches[:first_polish], plain.batches, strict=False):
+        np.testing.assert_array_equal(ours, theirs)
+    spent = sum(b.shape[0] for b in auto.batches[:first_polish])
+    assert 0.3 * 600 - 8 < spent <= 0.3 * 600 + 8  # global_fraction of the budget
+
+
+def test_the_polish_sends_forward_difference_batches_and_lands_on_the_wall() -> None:
+    result, recorder = run(wall_objective, BOX, 600)
+    width = BOX[:, 1] - BOX[:, 0]
+    polish = [b for b in recorder.batches if _is_difference_batch(b, width)]
+    assert len(polish) >= 3
     for batch in polish:
-        steps = (batch[1:] - batch[0]) / width
-        np.testing.assert_allclose(np.abs(np.diag(steps)), 1e-6, rtol=1e-6)
-        assert np.count_nonzero(steps - np.diag(np.diag(steps))) == 0
+        steps = np.diag((batch[1:] - batch[0]) / width)
         at_upper = batch[0] + 1e-6 * width > BOX[:, 1]
-        assert np.all((np.diag(steps) < 0) == at_upper)  # backward only at the upper wall
+        assert np.all((steps < 0) == at_upper)  # backward only at the upper wall
     assert result.x[0] == BOX[0, 1]  # the optimum is on the wall, and the polish finds it
     assert result.nfev == 600
 
 
-def test_a_converged_polish_goes_back_to_a_larger_global_phase() -> None:
+def test_a_converged_polish_resumes_the_same_evolution_strategy() -> None:
+    """Between polishes the strategy goes on where it was: its batches stay plain cmaes's."""
+
     def bowl(X: np.ndarray) -> np.ndarray:
         return np.sum((X - np.array([0.3, -0.2])) ** 2, axis=1)
 
     box = np.array([[-1.0, 1.0], [-1.0, 1.0]])
     result, recorder = run(bowl, box, 3000)
-    sizes = [b.shape[0] for b in recorder.batches]
-    assert {8, 3, 16} <= set(sizes)
-    assert sizes.index(16) > sizes.index(3)  # the second global phase follows a polish
+    width = box[:, 1] - box[:, 0]
+    polishing = [_is_difference_batch(b, width) for b in recorder.batches]
+    first_polish = polishing.index(True)
+    assert polishing.index(False, first_polish) < len(polishing) - 1  # the strategy resumes
+    evolution = [b for b, p in zip(recorder.batches, polishing, strict=True) if not p]
+    plain = Recorder(bowl, box)
+    minimize("cmaes", plain, box, budget=Budget(3000), rng=np.random.default_rng(2))
+    compared = min(len(evolution), len(plain.batches)) - 1  # the last may be truncated
+    assert compared > first_polish  # batches after a polish are compared too
+    for ours, theirs in zip(evolution[:compared], plain.batches, strict=False):
+        np.testing.assert_array_equal(ours, theirs)
     assert result.fun < 1e-12 and result.nfev == 3000
 
 
