@@ -51,6 +51,7 @@ nav:
       - The model: how-it-works/model.md
       - The engine: how-it-works/engine.md
       - The optimisers: how-it-works/optimizers.md
+      - "The recommended tuner, auto": auto.md
       - The queue: how-it-works/queue.md
       - Architecture: architecture.md
   - Reference:

@@ -48,7 +48,6 @@ if sys.path and Path(sys.path[0]).resolve() == Path(__file__).resolve().parent:
 import argparse  # noqa: E402
 import os  # noqa: E402
 import platform  # noqa: E402
-import subprocess  # noqa: E402
 import time  # noqa: E402
 from collections.abc import Sequence  # noqa: E402
 from concurrent.futures import Executor, ProcessPoolExecutor  # noqa: E402
@@ -367,29 +366,6 @@ def verdict(gaps: dict[str, np.ndarray], budget: int) -> tuple[list[str], bool]:
     return cells, median_ok and worst_ok and small_ok
 
 
-def machine() -> str:
-    """CPU model and count (``lscpu``), and the commit the benchmark ran on."""
-    try:
-        lscpu = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-        fields = dict(
-            (k.strip(), v.strip()) for k, _, v in (ln.partition(":") for ln in lscpu.splitlines())
-        )
-        cpu = (
-            f"{fields.get('Model name', '?')} (family {fields.get('CPU family', '?')} model "
-            f"{fields.get('Model', '?')}), {fields.get('CPU(s)', '?')} CPUs, "
-            f"{fields.get('Hypervisor vendor', 'no')} hypervisor"
-        )
-    except (OSError, subprocess.CalledProcessError):
-        cpu = "lscpu unavailable"
-    try:
-        commit = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        commit = "?"
-    return f"{cpu}; commit {commit}"
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--suite", choices=list(SUITES), default="paper")
@@ -429,7 +405,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"{args.budgets}, optimisers {names} {configs or ''}"
         + (f"; tpe runs {args.tpe_runs} at budgets {args.budgets}" if "tpe" in names else "")
     )
-    print(f"# {machine()}; {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
     print(
         f"# python {platform.python_version()}, {args.jobs} worker process(es), load average at "
         f"start {' '.join(f'{v:.2f}' for v in os.getloadavg())}"
