@@ -24,9 +24,10 @@ from tests.helpers.specs import study_spec
 
 @pytest.mark.timeout(60)  # the old deadlock hung here until the pool timed out, request by request
 def test_concurrent_reads_with_fewer_threads_than_connections(db_url: str) -> None:
-    app = create_app(
-        db_url, job_settings=JobSettings(), service_settings=ServiceSettings(api_threads=3)
-    )
+    # 60 clients at once on 3 threads: the load shedding (tested in test_load_shedding.py) would
+    # answer some 503 by design; here every request must wait its turn and succeed
+    patient = ServiceSettings(api_threads=3, request_backlog=1000, backlog_wait_seconds=60.0)
+    app = create_app(db_url, job_settings=JobSettings(), service_settings=patient)
     with TestClient(app, raise_server_exceptions=False) as client:
         study = client.post(f"{API}/studies", json=study_spec(runs=3)).json()
         finish_runs(db_url, [0.3, 0.2, 0.4])
