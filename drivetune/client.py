@@ -99,6 +99,14 @@ class ApiClient:
         """Cancel a study; return the study resource."""
         return self._request("POST", f"/studies/{study_id}/cancel").json()
 
+    def create_bench_study(self, body: Mapping[str, Any]) -> Any:
+        """Create a bench study; return it with its ``bench_token`` (shown only here)."""
+        return self._request("POST", "/bench-studies", json=dict(body)).json()
+
+    def bench_study(self, study_id: int) -> Any:
+        """Return one bench study."""
+        return self.get(f"/bench-studies/{study_id}")
+
     def study(self, study_id: int) -> Any:
         """Return one study."""
         return self.get(f"/studies/{study_id}")

@@ -38,6 +38,8 @@ COMMANDS: dict[str, str] = {
     "check-optimizer": "optimizer_cmds",
     "verify": "verify_cmds",
     "reproduce": "reproduce_cmds",
+    "bench-study": "testbench_cmds",
+    "testbench": "testbench_cmds",
 }
 
 #: The command modules, in the order their commands appear in ``drivetune --help``.

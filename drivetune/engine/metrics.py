@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from drivetune.engine.parameters import ObjectiveWeights
+
 Metrics = dict[str, float | None]
 """Metrics of one response by name (``None`` where a metric does not exist for it)."""
 
@@ -78,3 +80,26 @@ def response_metrics(
         recovered = _last_outside(tracking[after], band)
         metrics["recovery_time"] = None if recovered is None else float(recovered * Ts)
     return metrics
+
+
+def bench_objective(
+    wref: np.ndarray,
+    omega_motor: np.ndarray,
+    omega_load: np.ndarray,
+    torque_motor: np.ndarray,
+    load: np.ndarray,
+    weights: ObjectiveWeights | None = None,
+) -> float:
+    """The part of eq. (23) one configuration measures: nominal tracking, torsion and effort.
+
+    ``J = w_track·mean|ωr − ω2| + w_tors·mean|ω1 − ω2| + w_effort·mean|me − mL|`` over the
+    samples (MODEL.md section 6 without the two robust terms, which need a second inertia);
+    0.8, 0.8 and 0.2 by default. A bench study scores measured traces and the model's
+    predictions of them with this one function.
+    """
+    w = weights or ObjectiveWeights()
+    return float(
+        w.tracking * np.mean(np.abs(wref - omega_load))
+        + w.torsion * np.mean(np.abs(omega_motor - omega_load))
+        + w.effort_nominal * np.mean(np.abs(torque_motor - load))
+    )

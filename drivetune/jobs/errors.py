@@ -36,3 +36,20 @@ class RunNotFound(JobsError, LookupError):
 class InvalidJobArgument(JobsError, FieldError):
     """A bad argument to the jobs layer (an owner name, an idempotency key, a run index, ...),
     naming it in :attr:`field`."""
+
+
+class BenchStudyNotFound(JobsError, LookupError):
+    """No bench study (or no such trial of one) has the requested id."""
+
+
+class BenchTokenRejected(JobsError):
+    """The bench token is missing or is not this study's."""
+
+
+class LeaseConflict(JobsError):
+    """A bench client acted on a trial it does not hold: the lease expired, is another
+    client's, or the trial is already finished otherwise."""
+
+
+class InvalidTraces(InvalidJobArgument):
+    """A bench result whose traces cannot be scored (lengths, non-finite values, wrong Ts)."""

@@ -4,7 +4,8 @@ paper's reproduction reports: ``reproductions`` and ``reproduction_figures``.
 A study is what a user submitted; a run is the unit of work (one independent optimiser run with
 its own derived seed); the history holds the best-so-far fitness per iteration of a run. A
 reproduction is one report of ``drivetune reproduce --db`` with its PNG figures; the service
-serves the latest.
+serves the latest. A bench study (``bench_studies``) tunes on a bench over HTTP, one
+``bench_trials`` row per experiment it offered or refused (:mod:`drivetune.jobs.bench_studies`).
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from sqlalchemy import (
     Text,
     UniqueConstraint,
 )
-from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
+from sqlalchemy.orm import DeclarativeBase, Mapped, deferred, mapped_column, relationship
 
 from drivetune.jobs.db import PortableJSON, UTCDateTime
 
@@ -68,6 +69,42 @@ TERMINAL_STUDY_STATUSES = frozenset(
 )
 TERMINAL_RUN_STATUSES = frozenset(
     {RunStatus.SUCCEEDED, RunStatus.FAILED, RunStatus.CANCELLED, RunStatus.DEAD}
+)
+
+
+class BenchStudyStatus(StrEnum):
+    """States of a bench study: running until its policy says it is done."""
+
+    RUNNING = "running"
+    DONE = "done"
+
+
+class TrialStatus(StrEnum):
+    """States of a bench trial.
+
+    pending → leased → measured | unsafe; leased → pending on ``fail`` or an expired lease (up
+    to the attempt limit, then abandoned); pending | leased → abandoned; refused (by the safety
+    gate, never offered) is final from the start.
+    """
+
+    PENDING = "pending"
+    LEASED = "leased"
+    MEASURED = "measured"
+    UNSAFE = "unsafe"
+    REFUSED = "refused"
+    ABANDONED = "abandoned"
+
+
+class TrialKind(StrEnum):
+    """What a trial is for (issue 20's names)."""
+
+    IDENTIFICATION = "identification"
+    TUNING = "tuning"
+    VERIFICATION = "verification"
+
+
+TERMINAL_TRIAL_STATUSES = frozenset(
+    {TrialStatus.MEASURED, TrialStatus.UNSAFE, TrialStatus.REFUSED, TrialStatus.ABANDONED}
 )
 
 
@@ -211,3 +248,72 @@ class ReproductionFigure(Base):
     png: Mapped[bytes] = mapped_column(LargeBinary)
 
     reproduction: Mapped[Reproduction] = relationship(back_populates="figures")
+
+
+class BenchStudy(Base):
+    """A study on a bench: the model to start from, the experiment, the limits, the budget.
+
+    ``token_hash`` is the SHA-256 of the bench token (the token itself is shown once, at
+    creation, and stored nowhere); ``policy_state`` is what the policy computed once and keeps
+    (the model's optimum); ``recommendation`` the gains with the best measured J.
+    """
+
+    __tablename__ = "bench_studies"
+    __table_args__ = (
+        CheckConstraint(f"status IN ({_in(BenchStudyStatus)})", name="status"),
+        CheckConstraint("max_experiments >= 1", name="max_experiments_positive"),
+    )
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    problem: Mapped[dict[str, Any]] = mapped_column(PortableJSON)
+    experiment: Mapped[dict[str, Any]] = mapped_column(PortableJSON)
+    limits: Mapped[dict[str, Any]] = mapped_column(PortableJSON)
+    max_experiments: Mapped[int] = mapped_column(Integer)
+    seed: Mapped[int] = mapped_column(BigInteger)
+    token_hash: Mapped[str] = mapped_column(String(64))
+    status: Mapped[str] = mapped_column(String(16), default=BenchStudyStatus.RUNNING.value)
+    reason: Mapped[str | None] = mapped_column(Text)
+    policy_state: Mapped[dict[str, Any]] = mapped_column(PortableJSON)
+    recommendation: Mapped[dict[str, Any] | None] = mapped_column(PortableJSON)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime())
+    updated_at: Mapped[datetime] = mapped_column(UTCDateTime())
+    finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
+
+    trials: Mapped[list[BenchTrial]] = relationship(
+        back_populates="study", order_by="BenchTrial.position", cascade="all, delete-orphan"
+    )
+
+
+class BenchTrial(Base):
+    """One experiment a bench study offered (or refused to offer), with its lease and result."""
+
+    __tablename__ = "bench_trials"
+    __table_args__ = (
+        UniqueConstraint("study_id", "position"),
+        CheckConstraint(f"status IN ({_in(TrialStatus)})", name="status"),
+        CheckConstraint(f"kind IN ({_in(TrialKind)})", name="kind"),
+        Index("ix_bench_trials_study_id_status", "study_id", "status"),
+    )
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    study_id: Mapped[int] = mapped_column(ForeignKey("bench_studies.id", ondelete="CASCADE"))
+    position: Mapped[int] = mapped_column(Integer)
+    kind: Mapped[str] = mapped_column(String(16))
+    status: Mapped[str] = mapped_column(String(16))
+    gains: Mapped[dict[str, float]] = mapped_column(PortableJSON)
+    experiment: Mapped[dict[str, Any]] = mapped_column(PortableJSON)
+    predicted: Mapped[dict[str, Any]] = mapped_column(PortableJSON)
+    refusal: Mapped[str | None] = mapped_column(Text)
+    attempts: Mapped[int] = mapped_column(Integer, default=0)
+    lease_owner: Mapped[str | None] = mapped_column(String(200))
+    lease_token: Mapped[str | None] = mapped_column(String(36))
+    lease_expires_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
+    measured: Mapped[dict[str, Any] | None] = mapped_column(PortableJSON)
+    traces_sha256: Mapped[str | None] = mapped_column(String(64))
+    traces: Mapped[dict[str, Any] | None] = deferred(mapped_column(PortableJSON))
+    error: Mapped[str | None] = mapped_column(Text)
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime())
+    updated_at: Mapped[datetime] = mapped_column(UTCDateTime())
+    finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
+
+    study: Mapped[BenchStudy] = relationship(back_populates="trials")

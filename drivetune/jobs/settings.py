@@ -22,6 +22,8 @@ HARD_MAX_EVALS = 1_000_000_000
 """Most objective evaluations one run can have."""
 HARD_MAX_TOTAL_EVALS = 100_000_000_000
 """Most evaluations a whole study (runs × max_evals) can have."""
+MAX_BENCH_EXPERIMENTS = 1_000
+"""Most experiments a bench study may ask for."""
 
 
 class JobSettings(BaseSettings):
@@ -41,6 +43,11 @@ class JobSettings(BaseSettings):
         Least time between two lease checks (cheap reads) between heartbeats. A cancelled study
         or a lost lease stops a run at the first optimiser iteration after at most this long;
         0 checks at every iteration.
+    bench_lease_seconds
+        How long a bench client holds a bench trial without an ``extend`` (a bench experiment,
+        its set-up included, must fit, or be extended).
+    bench_model_budget
+        Evaluations of the model's ``auto`` tuning when a bench study is created.
     max_attempts
         Claims a run may use up (lease expiries) before it is marked ``dead``.
     poll_seconds
@@ -66,6 +73,8 @@ class JobSettings(BaseSettings):
     lease_seconds: float = Field(default=60.0, gt=0.0, le=86_400.0)
     heartbeat_seconds: float = Field(default=5.0, gt=0.0, le=3_600.0)
     lease_check_seconds: float = Field(default=0.1, ge=0.0, le=60.0)
+    bench_lease_seconds: float = Field(default=300.0, gt=0.0, le=86_400.0)
+    bench_model_budget: int = Field(default=3_000, ge=1, le=1_000_000)
     max_attempts: int = Field(default=3, ge=1, le=100)
     poll_seconds: float = Field(default=1.0, gt=0.0, le=600.0)
     sqlite_busy_timeout_seconds: float = Field(default=30.0, gt=0.0, le=3_600.0)

@@ -21,7 +21,9 @@ from drivetune.jobs import migrate
 from drivetune.jobs.db import make_engine
 
 DEFAULT_POSTGRES_URL = "postgresql+psycopg://postgres@127.0.0.1:5432/test"
-TABLES = "reproduction_figures, reproductions, run_history, runs, studies"
+TABLES = (
+    "bench_trials, bench_studies, reproduction_figures, reproductions, run_history, runs, studies"
+)
 
 
 def postgres_base_url() -> str:

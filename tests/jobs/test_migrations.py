@@ -58,6 +58,8 @@ def test_upgrade_matches_models_then_downgrade_and_upgrade_again(empty_url: str)
         "run_history",
         "reproductions",
         "reproduction_figures",
+        "bench_studies",
+        "bench_trials",
         "alembic_version",
     }
     assert schema_diff(engine) == []
@@ -85,7 +87,7 @@ def test_migrations_ship_inside_the_package() -> None:
     location = Path(migrate.SCRIPT_LOCATION)
     assert location.parts[-2:] == ("drivetune", "migrations")
     assert (location / "env.py").is_file()
-    assert migrate.head_revision() == "0002_reproductions"
+    assert migrate.head_revision() == "0003_bench_studies"
 
 
 def test_concurrent_upgrades_take_turns(empty_url: str) -> None:

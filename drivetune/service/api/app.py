@@ -32,6 +32,7 @@ from drivetune.service.api.json_body import StrictJsonBody
 from drivetune.service.api.limits import BodySizeLimit
 from drivetune.service.api.routes import (
     analysis,
+    bench_studies,
     catalog,
     controller,
     events,
@@ -70,6 +71,7 @@ API_ROUTERS = (
     simulate,
     loop_analysis,
     reproduction,
+    bench_studies,
 )
 
 

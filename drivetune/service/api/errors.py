@@ -20,7 +20,11 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from drivetune.engine.errors import EngineError
 from drivetune.export.errors import ExportError
 from drivetune.jobs.errors import (
+    BenchStudyNotFound,
+    BenchTokenRejected,
     IdempotencyConflict,
+    InvalidJobArgument,
+    LeaseConflict,
     ReproductionNotFound,
     RunNotFound,
     StudyNotFound,
@@ -170,6 +174,20 @@ def _on_conflict(request: Request, exc: IdempotencyConflict) -> ProblemJSONRespo
     return problem_response(request, 409, str(exc), kind="idempotency-key-reused")
 
 
+def _on_lease_conflict(request: Request, exc: LeaseConflict) -> ProblemJSONResponse:
+    return problem_response(request, 409, str(exc), kind="lease-conflict")
+
+
+def _on_bench_token(request: Request, exc: BenchTokenRejected) -> ProblemJSONResponse:
+    return problem_response(
+        request,
+        401,
+        str(exc),
+        kind="unauthorized",
+        headers={"WWW-Authenticate": 'Bearer realm="drivetune-bench"'},
+    )
+
+
 def _on_api_problem(request: Request, exc: ApiProblem) -> ProblemJSONResponse:
     return problem_response(request, exc.status, exc.detail, kind=exc.kind, headers=exc.headers)
 
@@ -239,6 +257,10 @@ HANDLERS: tuple[tuple[type[Exception], Handler], ...] = (
     (StudyNotFound, _on_not_found),
     (RunNotFound, _on_not_found),
     (ReproductionNotFound, _on_not_found),
+    (BenchStudyNotFound, _on_not_found),
+    (BenchTokenRejected, _on_bench_token),
+    (LeaseConflict, _on_lease_conflict),
+    (InvalidJobArgument, _on_invalid),
     (SimulationTooLarge, _on_too_large),
     (InvalidSubmission, _on_invalid),
     (InvalidCursor, _on_invalid),

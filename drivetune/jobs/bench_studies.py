@@ -1,0 +1,552 @@
+"""Durable bench studies: trials offered to bench clients under leases, fenced results.
+
+The run queue's patterns (:mod:`drivetune.jobs.queue`) applied to experiments on a bench:
+
+- **suggest = claim.** One short transaction locks the study row (PostgreSQL ``FOR UPDATE``;
+  SQLite's ``BEGIN IMMEDIATE`` write lock serialises the same), sweeps the study's expired
+  leases back (a trial whose lease expired is offered again, up to ``max_attempts`` leases, then
+  abandoned), gives a client that already holds a lease that same trial again, else leases the
+  oldest pending trial, asking the policy (:func:`drivetune.jobs.bench_policy.decide`) for new
+  trials when none is pending. A lease is a random token, an owner (the client's id) and an
+  expiry.
+- **result = fenced finish.** A result is stored only while the client's lease is valid (its
+  owner, not expired); otherwise it is refused (:class:`LeaseConflict`) and stored nowhere. The
+  same result again is answered as the first time (idempotent, by the traces' digest).
+- **fail** returns the candidate to be offered again, **abandon** ends it; both fenced.
+
+Every bench route is authorised by the study's bench token, of which only the SHA-256 is stored
+(:func:`check_token` compares digests in constant time). Functions take the request's session and
+the time; the caller commits (the service's request transaction, or :func:`run_transaction`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import hmac
+import logging
+import secrets
+import uuid
+from collections.abc import Mapping
+from dataclasses import dataclass
+from datetime import datetime, timedelta
+from typing import Any
+
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from drivetune.engine.errors import EngineError
+from drivetune.engine.parameters import Scenario
+from drivetune.engine.problem import Problem
+from drivetune.jobs.bench_policy import (
+    StudyState,
+    TrialState,
+    decide,
+    initial_state,
+)
+from drivetune.jobs.bench_traces import measure, parse_traces
+from drivetune.jobs.bench_twin import Limits, ModelTwin, Twin
+from drivetune.jobs.errors import (
+    BenchStudyNotFound,
+    BenchTokenRejected,
+    InvalidJobArgument,
+    LeaseConflict,
+)
+from drivetune.jobs.models import (
+    TERMINAL_TRIAL_STATUSES,
+    BenchStudy,
+    BenchStudyStatus,
+    BenchTrial,
+    TrialStatus,
+)
+
+log = logging.getLogger(__name__)
+
+EXPERIMENT_FIELDS = ("Ts", "horizon", "wref", "load", "load_time")
+
+
+@dataclass(frozen=True)
+class BenchStudyRequest:
+    """A checked request for a bench study."""
+
+    problem: Problem
+    experiment: dict[str, Any]
+    limits: Limits
+    max_experiments: int
+    seed: int
+
+
+def parse_request(body: Mapping[str, Any]) -> BenchStudyRequest:
+    """Check a creation body's fields (their JSON types are the caller's); name a bad one."""
+    try:
+        problem = Problem.from_dict(dict(body["problem"]))
+    except EngineError as exc:
+        raise InvalidJobArgument(f"problem.{exc}") from None
+    experiment = dict(body["experiment"])
+    if not isinstance(experiment.get("wref"), int | float):
+        raise InvalidJobArgument(
+            "experiment.wref: a bench study's experiment is a step (a number); a reference per "
+            "sample is what the service itself sends for identification",
+            field="experiment.wref",
+        )
+    try:
+        scenario = Scenario(**experiment)
+    except EngineError as exc:  # it names scenario.<field>
+        message = str(exc).replace("scenario.", "experiment.", 1)
+        raise InvalidJobArgument(message) from None
+    limits = Limits(**{k: float(v) for k, v in dict(body["limits"]).items()})
+    return BenchStudyRequest(
+        problem=problem,
+        experiment={name: getattr(scenario, name) for name in EXPERIMENT_FIELDS},
+        limits=limits,
+        max_experiments=int(body["max_experiments"]),
+        seed=int(body["seed"]),
+    )
+
+
+def token_digest(token: str) -> str:
+    """The stored form of a bench token."""
+    return hashlib.sha256(token.encode("utf-8")).hexdigest()
+
+
+def create_bench_study(
+    session: Session,
+    request: BenchStudyRequest,
+    policy_state: dict[str, Any] | None = None,
+    *,
+    now: datetime,
+) -> tuple[BenchStudy, str]:
+    """Store the study with the model tuned (``policy_state`` from :func:`initial_state`,
+    computed here when omitted); return it and its bench token.
+
+    The token is returned once and stored only as its digest.
+    """
+    if policy_state is None:
+        policy_state = initial_state(request.problem, request.seed)
+    token = secrets.token_urlsafe(32)
+    study = BenchStudy(
+        problem=request.problem.to_dict(),
+        experiment=request.experiment,
+        limits=request.limits.to_dict(),
+        max_experiments=request.max_experiments,
+        seed=request.seed,
+        token_hash=token_digest(token),
+        status=BenchStudyStatus.RUNNING.value,
+        policy_state=policy_state,
+        created_at=now,
+        updated_at=now,
+    )
+    session.add(study)
+    session.flush()
+    log.info(
+        "created bench study %d (structure %d, %d experiments, seed %d)",
+        study.id,
+        request.problem.structure,
+        request.max_experiments,
+        request.seed,
+    )
+    return study, token
+
+
+def get_bench_study(session: Session, study_id: int, *, lock: bool = False) -> BenchStudy:
+    """The study ``study_id`` (locked for the transaction with ``lock``)."""
+    query = select(BenchStudy).where(BenchStudy.id == study_id)
+    if lock:
+        query = query.with_for_update()
+    study = session.execute(query).scalar_one_or_none()
+    if study is None:
+        raise BenchStudyNotFound(f"bench study {study_id} does not exist")
+    return study
+
+
+def check_token(session: Session, study_id: int, token: str | None) -> None:
+    """Refuse (:class:`BenchTokenRejected`) anything but study ``study_id``'s bench token."""
+    stored = session.execute(
+        select(BenchStudy.token_hash).where(BenchStudy.id == study_id)
+    ).scalar_one_or_none()
+    if stored is None:
+        raise BenchStudyNotFound(f"bench study {study_id} does not exist")
+    given = token_digest(token or "")
+    if not hmac.compare_digest(given.encode(), stored.encode()):
+        raise BenchTokenRejected(
+            f"wrong bench token for bench study {study_id}"
+            if token
+            else "a bench token is required"
+        )
+
+
+def study_twin(study: BenchStudy) -> Twin:
+    """The twin the study's policy predicts and gates with (the model, until identification)."""
+    return ModelTwin(Problem.from_dict(study.problem))
+
+
+def _state(study: BenchStudy, problem: Problem) -> StudyState:
+    trials = tuple(
+        TrialState(
+            kind=t.kind,
+            status=t.status,
+            gains=t.gains,
+            J=None if t.measured is None else float(t.measured["J"]),
+        )
+        for t in study.trials
+    )
+    return StudyState(
+        problem=problem,
+        experiment=study.experiment,
+        limits=Limits(**study.limits),
+        max_experiments=study.max_experiments,
+        seed=study.seed,
+        model_optimum=study.policy_state["model_optimum"],
+        trials=trials,
+    )
+
+
+def _advance(session: Session, study: BenchStudy, now: datetime) -> None:
+    """Ask the policy what next unless a trial is pending; store its trials and verdict."""
+    if study.status == BenchStudyStatus.DONE:
+        return
+    if any(t.status == TrialStatus.PENDING for t in study.trials):
+        return
+    twin = study_twin(study)
+    decision = decide(_state(study, Problem.from_dict(study.problem)), twin)
+    for proposal in decision.proposals:
+        refused = proposal.refusal is not None
+        trial = BenchTrial(
+            study_id=study.id,
+            position=len(study.trials),
+            kind=str(proposal.kind),
+            status=(TrialStatus.REFUSED if refused else TrialStatus.PENDING).value,
+            gains=proposal.gains,
+            experiment=study.experiment,
+            predicted=proposal.predicted.to_dict(),
+            refusal=proposal.refusal,
+            attempts=0,
+            created_at=now,
+            updated_at=now,
+            finished_at=now if refused else None,
+        )
+        study.trials.append(trial)
+        if refused:
+            log.info(
+                "bench study %d: the gate refused trial %d: %s",
+                study.id,
+                trial.position + 1,
+                proposal.refusal,
+            )
+    session.flush()
+    if decision.recommendation is not None:
+        best = study.trials[decision.recommendation["position"]]
+        study.recommendation = {
+            "trial_id": best.id,
+            "gains": decision.recommendation["gains"],
+            "J": decision.recommendation["J"],
+        }
+    study.reason = decision.reason
+    study.updated_at = now
+    if decision.done:
+        study.status = BenchStudyStatus.DONE.value
+        study.finished_at = now
+        log.info("bench study %d is done: %s", study.id, decision.reason)
+
+
+def _sweep(study: BenchStudy, now: datetime, max_attempts: int) -> None:
+    """Offer again the trials whose lease expired (abandon those out of attempts)."""
+    for trial in study.trials:
+        expires = trial.lease_expires_at
+        if trial.status != TrialStatus.LEASED or expires is None or expires >= now:
+            continue
+        owner, when = trial.lease_owner, expires.isoformat(timespec="seconds")
+        if trial.attempts >= max_attempts:
+            trial.status = TrialStatus.ABANDONED.value
+            trial.finished_at = now
+            trial.error = (
+                f"lease of {owner} expired at {when} on attempt {trial.attempts}; given up"
+            )
+        else:
+            trial.status = TrialStatus.PENDING.value
+            trial.error = f"lease of {owner} expired at {when} on attempt {trial.attempts}"
+        trial.lease_owner = trial.lease_token = trial.lease_expires_at = None
+        trial.updated_at = now
+        log.info(
+            "bench study %d: lease of %s on trial %d expired at %s -> %s",
+            study.id,
+            owner,
+            trial.position + 1,
+            when,
+            trial.status,
+        )
+
+
+@dataclass(frozen=True)
+class Suggestion:
+    """What ``suggest`` answers: a leased trial, or none with the study's state."""
+
+    trial: BenchTrial | None
+    done: bool
+    reason: str
+
+
+def suggest(
+    session: Session,
+    study_id: int,
+    client_id: str,
+    *,
+    now: datetime,
+    lease: timedelta,
+    max_attempts: int,
+) -> Suggestion:
+    """Lease a trial to ``client_id`` (module docstring); the same one while it holds it."""
+    study = get_bench_study(session, study_id, lock=True)
+    _sweep(study, now, max_attempts)
+    held = [
+        t for t in study.trials if t.status == TrialStatus.LEASED and t.lease_owner == client_id
+    ]
+    if held:
+        return Suggestion(held[0], False, study.reason or "")
+    _advance(session, study, now)
+    pending = [t for t in study.trials if t.status == TrialStatus.PENDING]
+    if not pending:
+        done = study.status == BenchStudyStatus.DONE
+        return Suggestion(None, done, study.reason or "")
+    trial = pending[0]
+    trial.status = TrialStatus.LEASED.value
+    trial.lease_owner = client_id
+    trial.lease_token = str(uuid.uuid4())
+    trial.lease_expires_at = now + lease
+    trial.attempts += 1
+    trial.updated_at = now
+    log.info(
+        "bench study %d: leased trial %d (%s, attempt %d) to %s until %s",
+        study.id,
+        trial.position + 1,
+        trial.kind,
+        trial.attempts,
+        client_id,
+        trial.lease_expires_at.isoformat(timespec="seconds"),
+    )
+    return Suggestion(trial, False, study.reason or "")
+
+
+def _trial(study: BenchStudy, trial_id: int) -> BenchTrial:
+    for trial in study.trials:
+        if trial.id == trial_id:
+            return trial
+    raise BenchStudyNotFound(f"bench study {study.id} has no trial {trial_id}")
+
+
+def _held(trial: BenchTrial, client_id: str, now: datetime) -> bool:
+    expires = trial.lease_expires_at
+    return (
+        trial.status == TrialStatus.LEASED
+        and trial.lease_owner is not None
+        and hmac.compare_digest(trial.lease_owner.encode(), client_id.encode())
+        and expires is not None
+        and expires >= now
+    )
+
+
+def _refuse(trial: BenchTrial, client_id: str, now: datetime, action: str) -> LeaseConflict:
+    if trial.status == TrialStatus.LEASED and trial.lease_owner != client_id:
+        why = "is leased to another client"
+    elif trial.status == TrialStatus.LEASED:
+        why = "has a lease that expired"
+    elif trial.status == TrialStatus.PENDING:
+        why = "is not leased to you (its lease expired and it is offered again)"
+    else:
+        why = f"is {trial.status}"
+    return LeaseConflict(f"cannot {action} trial {trial.id}: it {why}")
+
+
+def extend(
+    session: Session,
+    study_id: int,
+    trial_id: int,
+    client_id: str,
+    *,
+    now: datetime,
+    lease: timedelta,
+) -> BenchTrial:
+    """Renew ``client_id``'s lease of the trial (:class:`LeaseConflict` if it holds none)."""
+    study = get_bench_study(session, study_id, lock=True)
+    trial = _trial(study, trial_id)
+    if not _held(trial, client_id, now):
+        raise _refuse(trial, client_id, now, "extend")
+    trial.lease_expires_at = now + lease
+    trial.updated_at = now
+    return trial
+
+
+def report(
+    session: Session,
+    study_id: int,
+    trial_id: int,
+    client_id: str,
+    body: Mapping[str, Any],
+    *,
+    now: datetime,
+) -> BenchTrial:
+    """Store the traces of the client's leased trial and score them; the same result again is
+    answered as the first time."""
+    study = get_bench_study(session, study_id, lock=True)
+    trial = _trial(study, trial_id)
+    if trial.status in (TrialStatus.MEASURED, TrialStatus.UNSAFE):
+        traces = parse_traces(body, trial.experiment)
+        if trial.lease_owner == client_id and trial.traces_sha256 == traces.digest():
+            return trial  # a duplicate: idempotent
+        raise LeaseConflict(f"trial {trial.id} already has a different result")
+    if not _held(trial, client_id, now):
+        raise _refuse(trial, client_id, now, "report a result for")
+    traces = parse_traces(body, trial.experiment)
+    twin = study_twin(study)
+    measured = measure(
+        traces,
+        trial.experiment,
+        Tc=twin.Tc,
+        limits=Limits(**study.limits),
+        weights=Problem.from_dict(study.problem).weights,
+    )
+    trial.status = (TrialStatus.UNSAFE if measured["unsafe"] else TrialStatus.MEASURED).value
+    trial.measured = measured
+    trial.traces = traces.to_dict()
+    trial.traces_sha256 = traces.digest()
+    trial.lease_expires_at = None
+    trial.lease_token = None
+    trial.finished_at = trial.updated_at = now
+    log.info(
+        "bench study %d: trial %d measured by %s: J %.6g%s",
+        study.id,
+        trial.position + 1,
+        client_id,
+        measured["J"],
+        f", UNSAFE ({'; '.join(measured['violations'])})" if measured["unsafe"] else "",
+    )
+    _advance(session, study, now)
+    return trial
+
+
+def fail(
+    session: Session,
+    study_id: int,
+    trial_id: int,
+    client_id: str,
+    error: str,
+    *,
+    now: datetime,
+    max_attempts: int,
+) -> BenchTrial:
+    """The client could not run the trial: offer its candidate again (abandoned when out of
+    attempts)."""
+    study = get_bench_study(session, study_id, lock=True)
+    trial = _trial(study, trial_id)
+    if not _held(trial, client_id, now):
+        raise _refuse(trial, client_id, now, "fail")
+    out = trial.attempts >= max_attempts
+    trial.status = (TrialStatus.ABANDONED if out else TrialStatus.PENDING).value
+    trial.error = f"{client_id} failed it on attempt {trial.attempts}: {error}"[:10_000]
+    trial.lease_owner = trial.lease_token = trial.lease_expires_at = None
+    trial.updated_at = now
+    if out:
+        trial.finished_at = now
+    log.info(
+        "bench study %d: trial %d failed by %s (%s) -> %s",
+        study.id,
+        trial.position + 1,
+        client_id,
+        error,
+        trial.status,
+    )
+    _advance(session, study, now)
+    return trial
+
+
+def abandon(
+    session: Session, study_id: int, trial_id: int, client_id: str, *, now: datetime
+) -> BenchTrial:
+    """Never offer the trial again: the client's leased trial, or one pending."""
+    study = get_bench_study(session, study_id, lock=True)
+    trial = _trial(study, trial_id)
+    if trial.status == TrialStatus.ABANDONED:
+        return trial
+    if trial.status != TrialStatus.PENDING and not _held(trial, client_id, now):
+        raise _refuse(trial, client_id, now, "abandon")
+    trial.status = TrialStatus.ABANDONED.value
+    trial.error = f"abandoned by {client_id}"
+    trial.lease_owner = trial.lease_token = trial.lease_expires_at = None
+    trial.finished_at = trial.updated_at = now
+    log.info("bench study %d: trial %d abandoned by %s", study.id, trial.position + 1, client_id)
+    _advance(session, study, now)
+    return trial
+
+
+def trial_controller_source(
+    session: Session, study_id: int, trial_id: int
+) -> tuple[Problem, BenchTrial]:
+    """The problem and the trial whose controller a bench runs."""
+    study = get_bench_study(session, study_id)
+    return Problem.from_dict(study.problem), _trial(study, trial_id)
+
+
+def offered_trial(trial: BenchTrial) -> dict[str, Any]:
+    """A trial as ``suggest`` offers it."""
+    expires = trial.lease_expires_at
+    return {
+        "id": trial.id,
+        "kind": trial.kind,
+        "gains": trial.gains,
+        "experiment": trial.experiment,
+        "lease_expires_at": expires.isoformat() if expires else None,
+        "predicted": trial.predicted,
+    }
+
+
+def trial_view(trial: BenchTrial) -> dict[str, Any]:
+    """A trial as the study's view lists it."""
+    expires = trial.lease_expires_at
+    return {
+        **offered_trial(trial),
+        "number": trial.position + 1,
+        "status": trial.status,
+        "measured": trial.measured,
+        "refusal": trial.refusal,
+        "attempts": trial.attempts,
+        "lease_owner": trial.lease_owner,
+        "lease_expires_at": expires.isoformat() if expires else None,
+        "error": trial.error,
+        "finished_at": trial.finished_at.isoformat() if trial.finished_at else None,
+    }
+
+
+def study_view(study: BenchStudy) -> dict[str, Any]:
+    """Everything ``GET /bench-studies/{id}`` shows (never the token)."""
+    trials = list(study.trials)
+    problem = Problem.from_dict(study.problem)
+    state = study.policy_state
+    return {
+        "id": study.id,
+        "status": study.status,
+        "reason": study.reason,
+        "problem": study.problem,
+        "experiment": study.experiment,
+        "limits": study.limits,
+        "max_experiments": study.max_experiments,
+        "seed": study.seed,
+        "experiments_used": sum(1 for t in trials if t.status != TrialStatus.REFUSED),
+        "refused": sum(1 for t in trials if t.status == TrialStatus.REFUSED),
+        "unsafe": sum(1 for t in trials if t.status == TrialStatus.UNSAFE),
+        "open": sum(1 for t in trials if t.status not in TERMINAL_TRIAL_STATUSES),
+        "model": {"gains": state["model_optimum"], "J": state["model_J"]},
+        "twin": {
+            "kind": "model",
+            "identified": False,
+            "parameters": {
+                "T1": problem.plant.T1,
+                "T2": problem.plant.T2(problem.inertia[0]),
+                "Tc": problem.plant.Tc,
+            },
+            "uncertainty": {"T2": [problem.plant.T2(s) for s in problem.inertia]},
+        },
+        "recommendation": study.recommendation,
+        "trials": [trial_view(t) for t in trials],
+        "created_at": study.created_at.isoformat(),
+        "updated_at": study.updated_at.isoformat(),
+        "finished_at": study.finished_at.isoformat() if study.finished_at else None,
+    }

@@ -1,0 +1,270 @@
+"""Bench studies in the database: leases, fencing, expiry, idempotent results, tokens, the gate.
+
+The protocol's state machine on SQLite and PostgreSQL with a hand-driven clock; the traces are
+synthetic (their values only have to be well-formed here: the loop on a real bench is
+``tests/service/test_bench_serve.py``).
+"""
+
+from __future__ import annotations
+
+from datetime import timedelta
+from typing import Any
+
+import numpy as np
+import pytest
+from sqlalchemy import select, text
+from sqlalchemy.orm import Session
+
+from drivetune.jobs import bench_studies as bench
+from drivetune.jobs.bench_policy import initial_state
+from drivetune.jobs.db import make_engine, session_factory
+from drivetune.jobs.errors import BenchTokenRejected, InvalidTraces, LeaseConflict
+from drivetune.jobs.models import BenchStudy, BenchTrial
+
+from .conftest import FakeClock
+
+PROBLEM = {"structure": 1, "scenario": {"horizon": 0.4, "load_time": 0.2}}
+EXPERIMENT = {"Ts": 5e-4, "horizon": 0.4, "wref": 1.0, "load": 1.0, "load_time": 0.2}
+LEASE = timedelta(seconds=30)
+ATTEMPTS = 3
+
+
+def body(**changes: Any) -> dict[str, Any]:
+    base = {
+        "problem": PROBLEM,
+        "experiment": EXPERIMENT,
+        "limits": {"torque_peak": 3.0, "shaft_torque_peak": 3.0},
+        "max_experiments": 3,
+        "seed": 5,
+    }
+    return {**base, **changes}
+
+
+@pytest.fixture(scope="module")
+def tuned() -> dict[str, Any]:
+    """The model tuned once for every test of the module (same problem and seed)."""
+    request = bench.parse_request(body())
+    return initial_state(request.problem, request.seed)
+
+
+def traces(shift: float = 0.0, n: int = 800, Ts: float = 5e-4) -> dict[str, list[float]]:
+    t = np.arange(n) * Ts
+    return {
+        "t": t.tolist(),
+        "w1": np.full(n, 0.99 - shift).tolist(),  # no torsion: the estimated |ms| stays 0
+        "w2": np.full(n, 0.99 - shift).tolist(),
+        "me": np.where(t >= 0.2, 1.0, 0.1).tolist(),
+    }
+
+
+class Bench:
+    """One study on one database, each call its own committed transaction."""
+
+    def __init__(self, url: str, tuned: dict[str, Any], **changes: Any) -> None:
+        self.engine = make_engine(url)
+        self.factory = session_factory(self.engine, write=True)
+        self.clock = FakeClock()
+        with self.factory.begin() as session:
+            study, self.token = bench.create_bench_study(
+                session, bench.parse_request(body(**changes)), tuned, now=self.clock()
+            )
+            self.id = study.id
+
+    def __call__(self, work: Any, *args: Any, **kwargs: Any) -> Any:
+        with self.factory.begin() as session:
+            return work(session, self.id, *args, now=self.clock(), **kwargs)
+
+    def suggest(self, client: str) -> bench.Suggestion:
+        return self(bench.suggest, client, lease=LEASE, max_attempts=ATTEMPTS)
+
+    def trials(self) -> list[BenchTrial]:
+        with Session(self.engine) as session:
+            return list(
+                session.scalars(
+                    select(BenchTrial)
+                    .where(BenchTrial.study_id == self.id)
+                    .order_by(BenchTrial.position)
+                )
+            )
+
+
+@pytest.fixture
+def study(db_url: str, tuned: dict[str, Any]) -> Any:
+    made = Bench(db_url, tuned)
+    yield made
+    made.engine.dispose()
+
+
+def test_the_token_is_stored_hashed_and_only_its_own_opens_the_study(
+    study: Bench, db_url: str, tuned: dict[str, Any]
+) -> None:
+    with Session(study.engine) as session:
+        row = session.get(BenchStudy, study.id)
+        assert row is not None
+        assert row.token_hash == bench.token_digest(study.token) != study.token
+        dump = session.execute(text("SELECT * FROM bench_studies")).all()
+        assert study.token not in repr(dump)
+        bench.check_token(session, study.id, study.token)
+        other = Bench(db_url, tuned)
+        for wrong in (None, "", study.token + "x", other.token):
+            with pytest.raises(BenchTokenRejected):
+                bench.check_token(session, study.id, wrong)
+        other.engine.dispose()
+
+
+def test_the_same_client_gets_the_same_trial_and_another_client_waits(study: Bench) -> None:
+    first = study.suggest("bench-a")
+    assert first.trial is not None and first.trial.kind == "verification"
+    again = study.suggest("bench-a")
+    assert again.trial is not None and again.trial.id == first.trial.id
+    assert again.trial.lease_expires_at == first.trial.lease_expires_at
+    other = study.suggest("bench-b")
+    assert other.trial is None and not other.done
+    assert "waiting for trial(s) 1" in other.reason
+
+
+def test_an_expired_lease_offers_the_candidate_again_and_refuses_the_late_result(
+    study: Bench,
+) -> None:
+    first = study.suggest("bench-a")
+    assert first.trial is not None
+    trial_id, gains = first.trial.id, first.trial.gains
+    study.clock.advance(31)
+    taken = study.suggest("bench-b")
+    assert taken.trial is not None and taken.trial.id == trial_id and taken.trial.gains == gains
+    assert taken.trial.attempts == 2
+    with pytest.raises(LeaseConflict, match="leased to another client"):
+        study(bench.report, trial_id, "bench-a", traces())
+    with pytest.raises(LeaseConflict):
+        study(bench.extend, trial_id, "bench-a", lease=LEASE)
+    stored = study.trials()[0]
+    assert stored.status == "leased" and stored.measured is None and stored.traces_sha256 is None
+    study(bench.report, trial_id, "bench-b", traces())
+    assert study.trials()[0].status == "measured"
+
+
+def test_a_result_after_the_lease_expired_is_refused_and_stored_nowhere(study: Bench) -> None:
+    first = study.suggest("bench-a")
+    assert first.trial is not None
+    study.clock.advance(31)  # expired, not yet swept: still refused
+    with pytest.raises(LeaseConflict, match="expired"):
+        study(bench.report, first.trial.id, "bench-a", traces())
+    stored = study.trials()[0]
+    assert stored.measured is None and stored.traces_sha256 is None
+
+
+def test_extend_keeps_the_lease(study: Bench) -> None:
+    first = study.suggest("bench-a")
+    assert first.trial is not None
+    study.clock.advance(20)
+    study(bench.extend, first.trial.id, "bench-a", lease=LEASE)
+    study.clock.advance(20)
+    assert study.suggest("bench-b").trial is None
+    study(bench.report, first.trial.id, "bench-a", traces())
+
+
+def test_a_duplicate_result_is_idempotent_and_a_different_one_refused(study: Bench) -> None:
+    first = study.suggest("bench-a")
+    assert first.trial is not None
+    stored = study(bench.report, first.trial.id, "bench-a", traces())
+    measured = stored.measured
+    again = study(bench.report, first.trial.id, "bench-a", traces())
+    assert again.measured == measured
+    with pytest.raises(LeaseConflict, match="different result"):
+        study(bench.report, first.trial.id, "bench-a", traces(shift=0.01))
+    with pytest.raises(LeaseConflict):
+        study(bench.report, first.trial.id, "bench-b", traces())
+    assert len([t for t in study.trials() if t.status == "measured"]) == 1
+
+
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        (lambda tr: tr["w1"].pop(), "lengths differ"),
+        (lambda tr: tr["w2"].__setitem__(3, float("nan")), r"w2\[3\]: not a finite"),
+        (lambda tr: tr.update(t=(np.arange(800) * 1e-3).tolist()), r"t\[1\]"),
+        (lambda tr: [tr[k].pop() for k in tr], "799"),
+    ],
+    ids=["lengths-differ", "nan", "wrong-Ts", "wrong-length"],
+)
+def test_malformed_traces_are_refused_naming_the_field(
+    study: Bench, change: Any, field: str
+) -> None:
+    first = study.suggest("bench-a")
+    assert first.trial is not None
+    bad = traces()
+    change(bad)
+    with pytest.raises(InvalidTraces, match=field):
+        study(bench.report, first.trial.id, "bench-a", bad)
+    assert study.trials()[0].status == "leased"
+
+
+def test_fail_offers_again_and_abandon_never(study: Bench) -> None:
+    first = study.suggest("bench-a")
+    assert first.trial is not None
+    study(bench.fail, first.trial.id, "bench-a", "encoder fault", max_attempts=ATTEMPTS)
+    again = study.suggest("bench-b")
+    assert again.trial is not None and again.trial.id == first.trial.id
+    study(bench.abandon, first.trial.id, "bench-b")
+    after = study.suggest("bench-b")
+    assert after.trial is None and after.done
+    assert "no safe measured point" in after.reason
+
+
+def test_the_whole_study_measures_and_recommends_the_best_measured(study: Bench) -> None:
+    shifts = iter([0.02, 0.0, 0.05, 0.01])
+    while True:
+        got = study.suggest("bench-a")
+        if got.trial is None:
+            assert got.done
+            break
+        study(bench.report, got.trial.id, "bench-a", traces(shift=next(shifts)))
+    trials = study.trials()
+    assert [t.kind for t in trials] == ["verification", "tuning", "tuning"]
+    with Session(study.engine) as session:
+        view = bench.study_view(bench.get_bench_study(session, study.id))
+    assert view["status"] == "done" and view["experiments_used"] == 3
+    best = min(trials, key=lambda t: t.measured["J"] if t.measured else np.inf)
+    assert best.position == 1  # the shift 0.0
+    assert view["recommendation"]["trial_id"] == best.id
+    assert view["recommendation"]["J"] == best.measured["J"]
+
+
+def test_the_same_results_give_the_same_trials(db_url: str, tuned: dict[str, Any]) -> None:
+    runs = []
+    for _ in range(2):
+        made = Bench(db_url, tuned)
+        gains = []
+        for shift in (0.02, 0.0):
+            got = made.suggest("bench-a")
+            assert got.trial is not None
+            gains.append(got.trial.gains)
+            made(bench.report, got.trial.id, "bench-a", traces(shift=shift))
+        runs.append(gains)
+        made.engine.dispose()
+    assert runs[0] == runs[1]
+
+
+def test_the_gate_refuses_a_model_optimum_beyond_the_limits(
+    db_url: str, tuned: dict[str, Any]
+) -> None:
+    made = Bench(db_url, tuned, limits={"torque_peak": 3.0, "shaft_torque_peak": 0.5})
+    got = made.suggest("bench-a")
+    assert got.trial is None and got.done
+    assert "refused" in got.reason and "|ms|" in got.reason
+    (refused,) = made.trials()
+    assert refused.status == "refused" and refused.attempts == 0
+    assert refused.predicted["shaft_torque_peak"] > 0.5
+    made.engine.dispose()
+
+
+def test_a_measured_violation_marks_the_trial_unsafe(db_url: str, tuned: dict[str, Any]) -> None:
+    made = Bench(db_url, tuned, limits={"torque_peak": 3.0, "shaft_torque_peak": 3.0})
+    got = made.suggest("bench-a")
+    assert got.trial is not None
+    violent = traces()
+    violent["me"][100] = 3.5  # beyond the torque limit
+    stored = made(bench.report, got.trial.id, "bench-a", violent)
+    assert stored.status == "unsafe"
+    assert stored.measured["unsafe"] and "|me| 3.5" in stored.measured["violations"][0]
+    made.engine.dispose()

@@ -1,0 +1,193 @@
+"""Bench studies against a real ``drivetune serve`` with ``drivetune testbench`` as the bench.
+
+SQLite and PostgreSQL. The simulated bench is mismatched against the model (T2 40 % higher, Tc
+25 % lower, 4096-pulse encoders); it has no noise, so two studies with the same seed on it
+record the same traces and must end with the same recommendation. Leases last 3 s.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import numpy as np
+import pytest
+
+from drivetune.service.process import ServeProcess, drivetune_command
+
+pytestmark = pytest.mark.slow
+
+API = "/api/v1/bench-studies"
+WRITE_TOKEN = "write-token-of-the-serve-test"
+LEASE_SECONDS = 3.0
+PROBLEM = {"structure": 1, "scenario": {"horizon": 0.4, "load_time": 0.2}}
+EXPERIMENT = {"Ts": 5e-4, "horizon": 0.4, "wref": 1.0, "load": 1.0, "load_time": 0.2}
+BENCH = {"T2": 0.285 * 1.4, "Tc": 0.0026 * 0.75, "encoder_pulses": 4096}
+
+
+@pytest.fixture(params=["sqlite", pytest.param("postgres", marks=pytest.mark.postgres)])
+def server(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[str]:
+    args: list[str] = []
+    if request.param == "postgres":
+        args = ["--db", request.getfixturevalue("postgres_url")]
+    serve = ServeProcess(
+        tmp_path / "data",
+        workers=0,
+        args=args,
+        env={
+            "DRIVETUNE_API_TOKEN": WRITE_TOKEN,
+            "DRIVETUNE_BENCH_LEASE_SECONDS": str(LEASE_SECONDS),
+        },
+    )
+    url = serve.start()
+    try:
+        yield url
+    finally:
+        serve.stop()
+
+
+@pytest.fixture
+def bench_file(tmp_path: Path) -> Path:
+    path = tmp_path / "bench.json"
+    path.write_text(json.dumps(BENCH))
+    return path
+
+
+def create(url: str, **changes: Any) -> dict[str, Any]:
+    body = {
+        "problem": PROBLEM,
+        "experiment": EXPERIMENT,
+        "limits": {"torque_peak": 3.0, "shaft_torque_peak": 3.0},
+        "max_experiments": 4,
+        "seed": 3,
+        **changes,
+    }
+    response = httpx.post(
+        f"{url}{API}", json=body, headers={"Authorization": f"Bearer {WRITE_TOKEN}"}, timeout=120
+    )
+    assert response.status_code == 201, response.text
+    created: dict[str, Any] = response.json()
+    return created
+
+
+def testbench(url: str, study: dict[str, Any], bench: Path, client_id: str) -> str:
+    """Run ``drivetune testbench`` until the study is done; its output."""
+    done = subprocess.run(
+        [
+            *drivetune_command(),
+            "testbench",
+            "--server",
+            url,
+            "--study",
+            str(study["id"]),
+            "--token",
+            study["bench_token"],
+            "--bench",
+            str(bench),
+            "--client-id",
+            client_id,
+            "--poll-seconds",
+            "0.5",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert done.returncode == 0, done.stdout + done.stderr
+    return done.stdout
+
+
+def read(url: str, study_id: int) -> dict[str, Any]:
+    body: dict[str, Any] = httpx.get(f"{url}{API}/{study_id}", timeout=30).json()
+    return body
+
+
+def test_the_loop_recommends_and_a_client_lost_mid_lease_changes_nothing(
+    server: str, bench_file: Path
+) -> None:
+    undisturbed = create(server)
+    output = testbench(server, undisturbed, bench_file, "bench-pc")
+    assert "done" in output and "ran 4 trial(s)" in output
+    first = read(server, undisturbed["id"])
+    assert first["status"] == "done" and first["experiments_used"] == 4
+    assert [t["kind"] for t in first["trials"]] == ["verification"] + ["tuning"] * 3
+    measured = [t["measured"]["J"] for t in first["trials"] if t["status"] == "measured"]
+    assert first["recommendation"]["J"] == min(measured)
+
+    # a bench PC that leased the first trial and died: nothing to run until the lease expires
+    disturbed = create(server)
+    auth = {"Authorization": f"Bearer {disturbed['bench_token']}"}
+    lost = httpx.post(
+        f"{server}{API}/{disturbed['id']}/suggest", json={"client_id": "crashed-pc"}, headers=auth
+    ).json()["trial"]
+    assert lost["kind"] == "verification"
+    started = time.monotonic()
+    output = testbench(server, disturbed, bench_file, "bench-pc")
+    assert time.monotonic() - started >= LEASE_SECONDS * 0.9
+    assert "nothing to run yet" in output
+    second = read(server, disturbed["id"])
+    verification = second["trials"][0]
+    assert verification["id"] == lost["id"] and verification["attempts"] == 2
+    assert "crashed-pc expired" in verification["error"]
+    assert second["recommendation"]["gains"] == first["recommendation"]["gains"]
+    assert second["recommendation"]["J"] == first["recommendation"]["J"]
+    late = httpx.post(
+        f"{server}{API}/{disturbed['id']}/trials/{lost['id']}/result",
+        json={"client_id": "crashed-pc", **_flat_traces()},
+        headers=auth,
+    )
+    assert late.status_code == 409 and late.headers["content-type"] == "application/problem+json"
+
+
+def _flat_traces() -> dict[str, list[float]]:
+    t = np.arange(800) * 5e-4
+    return {"t": t.tolist(), "w1": [1.0] * 800, "w2": [1.0] * 800, "me": [1.0] * 800}
+
+
+def test_tokens_malformed_duplicate_and_late_results(server: str) -> None:
+    study, other = create(server), create(server)
+    base = f"{server}{API}/{study['id']}"
+    auth = {"Authorization": f"Bearer {study['bench_token']}"}
+    for token in ("wrong", other["bench_token"], WRITE_TOKEN):
+        response = httpx.post(
+            f"{base}/suggest",
+            json={"client_id": "a"},
+            headers={"Authorization": f"Bearer {token}"},
+        )
+        assert response.status_code == 401
+    refused = httpx.post(
+        f"{server}/api/v1/studies", json={}, headers=auth, timeout=30
+    )  # the bench token is no write token
+    assert refused.status_code == 401
+    trial = httpx.post(f"{base}/suggest", json={"client_id": "a"}, headers=auth).json()["trial"]
+    result = f"{base}/trials/{trial['id']}/result"
+    bad = {**_flat_traces(), "w2": [1.0] * 10}
+    assert httpx.post(result, json={"client_id": "a", **bad}, headers=auth).status_code == 422
+    stored = httpx.post(result, json={"client_id": "a", **_flat_traces()}, headers=auth)
+    assert stored.status_code == 200
+    duplicate = httpx.post(result, json={"client_id": "a", **_flat_traces()}, headers=auth)
+    assert duplicate.status_code == 200 and duplicate.json() == stored.json()
+    following = httpx.post(f"{base}/suggest", json={"client_id": "a"}, headers=auth).json()
+    time.sleep(LEASE_SECONDS + 0.5)
+    late = httpx.post(
+        f"{base}/trials/{following['trial']['id']}/result",
+        json={"client_id": "a", **_flat_traces()},
+        headers=auth,
+    )
+    assert late.status_code == 409
+    view = read(server, study["id"])
+    assert view["trials"][1]["measured"] is None
+
+
+def test_a_bench_the_gate_must_refuse_gets_no_experiment(server: str, bench_file: Path) -> None:
+    study = create(server, limits={"torque_peak": 3.0, "shaft_torque_peak": 0.3})
+    output = testbench(server, study, bench_file, "bench-pc")
+    assert "ran 0 trial(s)" in output and "refused" in output
+    view = read(server, study["id"])
+    assert view["status"] == "done" and view["experiments_used"] == 0 and view["refused"] == 1
+    assert "|ms|" in view["trials"][0]["refusal"]
