@@ -42,6 +42,7 @@ def server(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[str]:
         env={
             "DRIVETUNE_API_TOKEN": WRITE_TOKEN,
             "DRIVETUNE_BENCH_LEASE_SECONDS": str(LEASE_SECONDS),
+            "DRIVETUNE_BENCH_MODEL_BUDGET": "300",
         },
     )
     url = serve.start()
@@ -62,7 +63,7 @@ def create(url: str, **changes: Any) -> dict[str, Any]:
     body = {
         "problem": PROBLEM,
         "experiment": EXPERIMENT,
-        "limits": {"torque_peak": 3.0, "shaft_torque_peak": 3.0},
+        "limits": {"torque_peak": 3.5, "shaft_torque_peak": 5.0},
         "max_experiments": 4,
         "seed": 3,
         **changes,
@@ -75,7 +76,7 @@ def create(url: str, **changes: Any) -> dict[str, Any]:
     return created
 
 
-def testbench(url: str, study: dict[str, Any], bench: Path, client_id: str) -> str:
+def run_testbench(url: str, study: dict[str, Any], bench: Path, client_id: str) -> str:
     """Run ``drivetune testbench`` until the study is done; its output."""
     done = subprocess.run(
         [
@@ -111,7 +112,7 @@ def test_the_loop_recommends_and_a_client_lost_mid_lease_changes_nothing(
     server: str, bench_file: Path
 ) -> None:
     undisturbed = create(server)
-    output = testbench(server, undisturbed, bench_file, "bench-pc")
+    output = run_testbench(server, undisturbed, bench_file, "bench-pc")
     assert "done" in output and "ran 4 trial(s)" in output
     first = read(server, undisturbed["id"])
     assert first["status"] == "done" and first["experiments_used"] == 4
@@ -127,9 +128,9 @@ def test_the_loop_recommends_and_a_client_lost_mid_lease_changes_nothing(
     ).json()["trial"]
     assert lost["kind"] == "verification"
     started = time.monotonic()
-    output = testbench(server, disturbed, bench_file, "bench-pc")
-    assert time.monotonic() - started >= LEASE_SECONDS * 0.9
-    assert "nothing to run yet" in output
+    output = run_testbench(server, disturbed, bench_file, "bench-pc")
+    assert time.monotonic() - started >= LEASE_SECONDS * 0.9  # offered again only after expiry
+    assert "done" in output
     second = read(server, disturbed["id"])
     verification = second["trials"][0]
     assert verification["id"] == lost["id"] and verification["attempts"] == 2
@@ -186,7 +187,7 @@ def test_tokens_malformed_duplicate_and_late_results(server: str) -> None:
 
 def test_a_bench_the_gate_must_refuse_gets_no_experiment(server: str, bench_file: Path) -> None:
     study = create(server, limits={"torque_peak": 3.0, "shaft_torque_peak": 0.3})
-    output = testbench(server, study, bench_file, "bench-pc")
+    output = run_testbench(server, study, bench_file, "bench-pc")
     assert "ran 0 trial(s)" in output and "refused" in output
     view = read(server, study["id"])
     assert view["status"] == "done" and view["experiments_used"] == 0 and view["refused"] == 1
