@@ -43,7 +43,7 @@ from drivetune.jobs.bench_policy import (
     decide,
     initial_state,
 )
-from drivetune.jobs.bench_traces import measure, parse_traces
+from drivetune.jobs.bench_traces import measure, parse_traces, traces_dict, traces_digest
 from drivetune.jobs.bench_twin import Limits, ModelTwin, Twin
 from drivetune.jobs.errors import (
     BenchStudyNotFound,
@@ -390,7 +390,7 @@ def report(
     trial = _trial(study, trial_id)
     if trial.status in (TrialStatus.MEASURED, TrialStatus.UNSAFE):
         traces = parse_traces(body, trial.experiment)
-        if trial.lease_owner == client_id and trial.traces_sha256 == traces.digest():
+        if trial.lease_owner == client_id and trial.traces_sha256 == traces_digest(traces):
             return trial  # a duplicate: idempotent
         raise LeaseConflict(f"trial {trial.id} already has a different result")
     if not _held(trial, client_id, now):
@@ -406,8 +406,8 @@ def report(
     )
     trial.status = (TrialStatus.UNSAFE if measured["unsafe"] else TrialStatus.MEASURED).value
     trial.measured = measured
-    trial.traces = traces.to_dict()
-    trial.traces_sha256 = traces.digest()
+    trial.traces = traces_dict(traces)
+    trial.traces_sha256 = traces_digest(traces)
     trial.lease_expires_at = None
     trial.lease_token = None
     trial.finished_at = trial.updated_at = now

@@ -181,8 +181,8 @@ def test_a_duplicate_result_is_idempotent_and_a_different_one_refused(study: Ben
     ("change", "field"),
     [
         (lambda tr: tr["w1"].pop(), "lengths differ"),
-        (lambda tr: tr["w2"].__setitem__(3, float("nan")), r"w2\[3\]: not a finite"),
-        (lambda tr: tr.update(t=(np.arange(800) * 1e-3).tolist()), r"t\[1\]"),
+        (lambda tr: tr["w2"].__setitem__(3, float("nan")), "w2: sample 3 is not finite"),
+        (lambda tr: tr.update(t=(np.arange(800) * 1e-3).tolist()), "t: sample 1 is at"),
         (lambda tr: [tr[k].pop() for k in tr], "799"),
     ],
     ids=["lengths-differ", "nan", "wrong-Ts", "wrong-length"],

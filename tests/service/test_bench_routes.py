@@ -150,7 +150,7 @@ def test_results_malformed_duplicate_and_foreign(client: TestClient) -> None:
     problem = assert_problem(
         client.post(result, json={"client_id": "a", **wrong_ts}, headers=auth), 422
     )
-    assert problem["detail"].startswith("t[1]:")
+    assert problem["detail"].startswith("t: sample 1 is at 0.001 s")
     missing = assert_problem(client.post(result, json={"client_id": "a"}, headers=auth), 422)
     assert missing["errors"][0]["loc"][:2] == ["body", "t"]
     foreign = client.post(result, json={"client_id": "b", **traces()}, headers=auth)
@@ -175,7 +175,7 @@ def test_a_nan_in_the_traces_is_refused(client: TestClient) -> None:
         headers={**auth, "Content-Type": "application/json"},
     )
     problem = assert_problem(response, 422)
-    assert "me[5]" in problem["detail"]
+    assert problem["detail"] == "me: sample 5 is not finite"
 
 
 @pytest.mark.parametrize(
