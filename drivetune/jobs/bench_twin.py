@@ -8,12 +8,14 @@ limits.
 
 What is here today is :class:`ModelTwin`: the study's problem (the model) as it was submitted,
 whose only uncertainty is the problem's own load-inertia range (``inertia``, nominal and robust
-T2). Still to come (issue 20, item 2): identification of T1, T2, Tc and the realism effects
-(friction, damping, current-loop lag, delay) from the first trials' traces by output-error
-minimisation, giving an identified twin with per-parameter uncertainty. That twin implements the
-same :class:`Twin` protocol (``predict`` taking the worst case over its identified ranges and
-``Tc`` for the shaft-torque estimate), and :func:`drivetune.jobs.bench_policy.decide` takes it
-in place of the model's.
+T2). Still to come (issue 20, item 2): the identified twin. :func:`drivetune.identify.identify`
+already fits T1, T2, Tc (and the current-loop lag and delay) with standard errors to
+:class:`drivetune.identify.Traces` — what :func:`drivetune.jobs.bench_traces.parse_traces`
+returns for every result — and the closed loop on the twin needs the engine's model of the
+bench's imperfections (friction, damping, lag, delay), which is being added. That twin
+implements the same :class:`Twin` protocol (``predict`` taking the worst case over its
+identified ranges and ``Tc`` for the shaft-torque estimate), and
+:func:`drivetune.jobs.bench_policy.decide` takes it in place of the model's.
 """
 
 from __future__ import annotations

@@ -76,25 +76,29 @@ def create(url: str, **changes: Any) -> dict[str, Any]:
     return created
 
 
+def _testbench_command(url: str, study: dict[str, Any], bench: Path, client_id: str) -> list[str]:
+    return [
+        *drivetune_command(),
+        "testbench",
+        "--server",
+        url,
+        "--study",
+        str(study["id"]),
+        "--token",
+        study["bench_token"],
+        "--bench",
+        str(bench),
+        "--client-id",
+        client_id,
+        "--poll-seconds",
+        "0.5",
+    ]
+
+
 def run_testbench(url: str, study: dict[str, Any], bench: Path, client_id: str) -> str:
     """Run ``drivetune testbench`` until the study is done; its output."""
     done = subprocess.run(
-        [
-            *drivetune_command(),
-            "testbench",
-            "--server",
-            url,
-            "--study",
-            str(study["id"]),
-            "--token",
-            study["bench_token"],
-            "--bench",
-            str(bench),
-            "--client-id",
-            client_id,
-            "--poll-seconds",
-            "0.5",
-        ],
+        _testbench_command(url, study, bench, client_id),
         capture_output=True,
         text=True,
         timeout=600,
@@ -143,6 +147,29 @@ def test_the_loop_recommends_and_a_client_lost_mid_lease_changes_nothing(
         headers=auth,
     )
     assert late.status_code == 409 and late.headers["content-type"] == "application/problem+json"
+
+
+def test_a_testbench_killed_mid_experiment_loses_nothing(server: str, bench_file: Path) -> None:
+    undisturbed = create(server)
+    run_testbench(server, undisturbed, bench_file, "bench-pc")
+    study = create(server)
+    killed = subprocess.Popen(
+        [*_testbench_command(server, study, bench_file, "doomed-pc")],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    assert killed.stdout is not None
+    for line in killed.stdout:  # "trial N (verification): …" comes before the experiment runs
+        if line.startswith("trial ") and "(verification)" in line:
+            killed.kill()  # SIGKILL while it fetches the controller and simulates ~1 s
+            break
+    killed.wait(30)
+    run_testbench(server, study, bench_file, "bench-pc")
+    view, reference = read(server, study["id"]), read(server, undisturbed["id"])
+    assert view["trials"][0]["attempts"] == 2 and "doomed-pc expired" in view["trials"][0]["error"]
+    assert view["recommendation"]["gains"] == reference["recommendation"]["gains"]
+    assert view["recommendation"]["J"] == reference["recommendation"]["J"]
 
 
 def _flat_traces() -> dict[str, list[float]]:
