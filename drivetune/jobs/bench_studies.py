@@ -16,7 +16,8 @@ The run queue's patterns (:mod:`drivetune.jobs.queue`) applied to experiments on
 
 Every bench route is authorised by the study's bench token, of which only the SHA-256 is stored
 (:func:`check_token` compares digests in constant time). Functions take the request's session and
-the time; the caller commits (the service's request transaction, or :func:`run_transaction`).
+the time; the caller commits (the service's request transaction, or :func:`run_transaction`),
+and each event's log line is printed once that commit succeeds (:func:`log_after_commit`).
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ from drivetune.jobs.bench_policy import (
 )
 from drivetune.jobs.bench_traces import measure, parse_traces, traces_dict, traces_digest
 from drivetune.jobs.bench_twin import Limits, ModelTwin, Twin
+from drivetune.jobs.committed_log import log_after_commit
 from drivetune.jobs.errors import (
     BenchStudyNotFound,
     BenchTokenRejected,
@@ -137,7 +139,9 @@ def create_bench_study(
     )
     session.add(study)
     session.flush()
-    log.info(
+    log_after_commit(
+        session,
+        log,
         "created bench study %d (structure %d, %d experiments, seed %d)",
         study.id,
         request.problem.structure,
@@ -226,7 +230,9 @@ def _advance(session: Session, study: BenchStudy, now: datetime) -> None:
         )
         study.trials.append(trial)
         if refused:
-            log.info(
+            log_after_commit(
+                session,
+                log,
                 "bench study %d: the gate refused trial %d: %s",
                 study.id,
                 trial.position + 1,
@@ -245,10 +251,10 @@ def _advance(session: Session, study: BenchStudy, now: datetime) -> None:
     if decision.done:
         study.status = BenchStudyStatus.DONE.value
         study.finished_at = now
-        log.info("bench study %d is done: %s", study.id, decision.reason)
+        log_after_commit(session, log, "bench study %d is done: %s", study.id, decision.reason)
 
 
-def _sweep(study: BenchStudy, now: datetime, max_attempts: int) -> None:
+def _sweep(session: Session, study: BenchStudy, now: datetime, max_attempts: int) -> None:
     """Offer again the trials whose lease expired (abandon those out of attempts)."""
     for trial in study.trials:
         expires = trial.lease_expires_at
@@ -266,7 +272,9 @@ def _sweep(study: BenchStudy, now: datetime, max_attempts: int) -> None:
             trial.error = f"lease of {owner} expired at {when} on attempt {trial.attempts}"
         trial.lease_owner = trial.lease_token = trial.lease_expires_at = None
         trial.updated_at = now
-        log.info(
+        log_after_commit(
+            session,
+            log,
             "bench study %d: lease of %s on trial %d expired at %s -> %s",
             study.id,
             owner,
@@ -296,7 +304,7 @@ def suggest(
 ) -> Suggestion:
     """Lease a trial to ``client_id`` (module docstring); the same one while it holds it."""
     study = get_bench_study(session, study_id, lock=True)
-    _sweep(study, now, max_attempts)
+    _sweep(session, study, now, max_attempts)
     held = [
         t for t in study.trials if t.status == TrialStatus.LEASED and t.lease_owner == client_id
     ]
@@ -314,7 +322,9 @@ def suggest(
     trial.lease_expires_at = now + lease
     trial.attempts += 1
     trial.updated_at = now
-    log.info(
+    log_after_commit(
+        session,
+        log,
         "bench study %d: leased trial %d (%s, attempt %d) to %s until %s",
         study.id,
         trial.position + 1,
@@ -411,7 +421,9 @@ def report(
     trial.lease_expires_at = None
     trial.lease_token = None
     trial.finished_at = trial.updated_at = now
-    log.info(
+    log_after_commit(
+        session,
+        log,
         "bench study %d: trial %d measured by %s: J %.6g%s",
         study.id,
         trial.position + 1,
@@ -446,7 +458,9 @@ def fail(
     trial.updated_at = now
     if out:
         trial.finished_at = now
-    log.info(
+    log_after_commit(
+        session,
+        log,
         "bench study %d: trial %d failed by %s (%s) -> %s",
         study.id,
         trial.position + 1,
@@ -472,7 +486,14 @@ def abandon(
     trial.error = f"abandoned by {client_id}"
     trial.lease_owner = trial.lease_token = trial.lease_expires_at = None
     trial.finished_at = trial.updated_at = now
-    log.info("bench study %d: trial %d abandoned by %s", study.id, trial.position + 1, client_id)
+    log_after_commit(
+        session,
+        log,
+        "bench study %d: trial %d abandoned by %s",
+        study.id,
+        trial.position + 1,
+        client_id,
+    )
     _advance(session, study, now)
     return trial
 

@@ -15,13 +15,14 @@ PositiveReal = Annotated[float, Field(gt=0.0, le=1e3, allow_inf_nan=False)]
 
 
 class BenchExperiment(Schema):
-    """The experiment every trial runs: a reference step, a load step, a horizon, Ts."""
+    """The experiment every trial runs: a reference step, a load step, a horizon, Ts (the
+    engine's scenario checks the ranges, naming the field under ``experiment.``)."""
 
-    Ts: Annotated[float, Field(gt=0.0, le=0.1, allow_inf_nan=False)] = 0.5e-3
-    horizon: Annotated[float, Field(gt=0.0, le=1e3, allow_inf_nan=False)] = 2.0
+    Ts: Real = 0.5e-3
+    horizon: Real = 2.0
     wref: Real = 1.0
     load: Real = 1.0
-    load_time: Annotated[float, Field(ge=0.0, le=1e3, allow_inf_nan=False)] = 1.0
+    load_time: Real = 1.0
 
 
 class BenchLimits(Schema):
