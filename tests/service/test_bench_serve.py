@@ -212,10 +212,38 @@ def test_tokens_malformed_duplicate_and_late_results(server: str) -> None:
     assert view["trials"][1]["measured"] is None
 
 
-def test_a_bench_the_gate_must_refuse_gets_no_experiment(server: str, bench_file: Path) -> None:
-    study = create(server, limits={"torque_peak": 3.0, "shaft_torque_peak": 0.3})
+def test_a_bench_the_gate_must_refuse_gets_no_experiment(
+    server: str, bench_file: Path, tmp_path: Path
+) -> None:
+    spec = tmp_path / "study.json"
+    spec.write_text(
+        json.dumps(
+            {
+                "problem": PROBLEM,
+                "experiment": EXPERIMENT,
+                "limits": {"torque_peak": 3.0, "shaft_torque_peak": 0.3},
+                "max_experiments": 4,
+                "seed": 3,
+            }
+        )
+    )
+    cli = [*drivetune_command(), "bench-study"]
+    common = ["--server", server, "--token", WRITE_TOKEN]
+    unusable = subprocess.run([*cli, "create", *common], capture_output=True, text=True)
+    assert unusable.returncode == 2 and len(unusable.stderr.strip().splitlines()) == 1
+    created = subprocess.run(
+        [*cli, "create", "--spec", str(spec), "--json", *common], capture_output=True, text=True
+    )
+    assert created.returncode == 0, created.stderr
+    study = json.loads(created.stdout)
     output = run_testbench(server, study, bench_file, "bench-pc")
     assert "ran 0 trial(s)" in output and "refused" in output
     view = read(server, study["id"])
     assert view["status"] == "done" and view["experiments_used"] == 0 and view["refused"] == 1
     assert "|ms|" in view["trials"][0]["refusal"]
+    status = subprocess.run(
+        [*cli, "status", str(study["id"]), *common], capture_output=True, text=True
+    )
+    assert status.returncode == 0, status.stderr
+    assert f"bench study {study['id']} done" in status.stdout
+    assert "refused" in status.stdout and "exceeds the limit 0.3" in status.stdout
