@@ -208,3 +208,25 @@ def test_an_unknown_study_or_trial_is_404(client: TestClient) -> None:
         ),
         404,
     )
+
+
+def test_extend_fail_and_abandon(client: TestClient) -> None:
+    study = create(client)
+    url, auth = f"{API}/{study['id']}", bearer(study["bench_token"])
+    trial = client.post(f"{url}/suggest", json={"client_id": "a"}, headers=auth).json()["trial"]
+    turl = f"{url}/trials/{trial['id']}"
+    extended = client.post(f"{turl}/extend", json={"client_id": "a"}, headers=auth)
+    assert extended.status_code == 200
+    assert extended.json()["trial"]["lease_expires_at"] >= trial["lease_expires_at"]
+    assert_problem(client.post(f"{turl}/extend", json={"client_id": "b"}, headers=auth), 409)
+    failed = client.post(f"{turl}/fail", json={"client_id": "a", "error": "e-stop"}, headers=auth)
+    assert failed.status_code == 200 and failed.json()["status"] == "pending"
+    assert "e-stop" in failed.json()["error"]
+    again = client.post(f"{url}/suggest", json={"client_id": "b"}, headers=auth).json()["trial"]
+    assert again["id"] == trial["id"] and again["gains"] == trial["gains"]
+    abandoned = client.post(f"{turl}/abandon", json={"client_id": "b"}, headers=auth)
+    assert abandoned.status_code == 200 and abandoned.json()["status"] == "abandoned"
+    after = client.post(f"{url}/suggest", json={"client_id": "b"}, headers=auth).json()
+    assert after == {"trial": None, "done": True, "reason": after["reason"]}
+    assert "abandoned" in after["reason"]
+    assert_problem(client.post(f"{turl}/fail", json={"client_id": "b"}, headers=auth), 409)
