@@ -77,12 +77,25 @@ class BenchStudyRequest:
     seed: int
 
 
-def parse_request(body: Mapping[str, Any]) -> BenchStudyRequest:
-    """Check a creation body's fields (their JSON types are the caller's); name a bad one."""
+def parse_request(
+    body: Mapping[str, Any], *, budget: int, max_model_samples: int
+) -> BenchStudyRequest:
+    """Check a creation body's fields (their JSON types are the caller's); name a bad one.
+
+    The model's tuning (``budget`` evaluations of the problem) must stay within
+    ``max_model_samples`` simulated samples.
+    """
     try:
         problem = Problem.from_dict(dict(body["problem"]))
     except EngineError as exc:
         raise InvalidJobArgument(f"problem.{exc}") from None
+    samples = budget * problem.scenario.steps * len(problem.inertia)
+    if samples > max_model_samples:
+        raise InvalidJobArgument(
+            f"problem.scenario.horizon: tuning the model would simulate {samples:,} samples "
+            f"({budget} evaluations of {problem.scenario.steps:,} samples at "
+            f"{len(problem.inertia)} inertias); at most {max_model_samples:,}"
+        )
     experiment = dict(body["experiment"])
     if not isinstance(experiment.get("wref"), int | float):
         raise InvalidJobArgument(

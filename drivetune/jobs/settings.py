@@ -48,6 +48,10 @@ class JobSettings(BaseSettings):
         its set-up included, must fit, or be extended).
     bench_model_budget
         Evaluations of the model's ``auto`` tuning when a bench study is created.
+    bench_max_model_samples
+        Limit of a bench study's model tuning: evaluations × samples per evaluation (the
+        problem's horizon at both inertias); the tuning runs in the request, so this bounds a
+        creation's time (the default study problem at the default budget is 2.4·10⁷).
     max_attempts
         Claims a run may use up (lease expiries) before it is marked ``dead``.
     poll_seconds
@@ -75,6 +79,7 @@ class JobSettings(BaseSettings):
     lease_check_seconds: float = Field(default=0.1, ge=0.0, le=60.0)
     bench_lease_seconds: float = Field(default=300.0, gt=0.0, le=86_400.0)
     bench_model_budget: int = Field(default=3_000, ge=1, le=1_000_000)
+    bench_max_model_samples: int = Field(default=100_000_000, ge=1, le=10**12)
     max_attempts: int = Field(default=3, ge=1, le=100)
     poll_seconds: float = Field(default=1.0, gt=0.0, le=600.0)
     sqlite_busy_timeout_seconds: float = Field(default=30.0, gt=0.0, le=3_600.0)

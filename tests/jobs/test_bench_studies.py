@@ -18,7 +18,12 @@ from sqlalchemy.orm import Session
 from drivetune.jobs import bench_studies as bench
 from drivetune.jobs.bench_policy import initial_state
 from drivetune.jobs.db import make_engine, session_factory
-from drivetune.jobs.errors import BenchTokenRejected, InvalidTraces, LeaseConflict
+from drivetune.jobs.errors import (
+    BenchTokenRejected,
+    InvalidJobArgument,
+    InvalidTraces,
+    LeaseConflict,
+)
 from drivetune.jobs.models import BenchStudy, BenchTrial
 
 from .conftest import FakeClock
@@ -43,7 +48,7 @@ def body(**changes: Any) -> dict[str, Any]:
 @pytest.fixture(scope="module")
 def tuned() -> dict[str, Any]:
     """The model tuned once for every test of the module (same problem and seed)."""
-    request = bench.parse_request(body())
+    request = bench.parse_request(body(), budget=3_000, max_model_samples=10**8)
     return initial_state(request.problem, request.seed)
 
 
@@ -66,7 +71,10 @@ class Bench:
         self.clock = FakeClock()
         with self.factory.begin() as session:
             study, self.token = bench.create_bench_study(
-                session, bench.parse_request(body(**changes)), tuned, now=self.clock()
+                session,
+                bench.parse_request(body(**changes), budget=3_000, max_model_samples=10**8),
+                tuned,
+                now=self.clock(),
             )
             self.id = study.id
 
@@ -268,3 +276,11 @@ def test_a_measured_violation_marks_the_trial_unsafe(db_url: str, tuned: dict[st
     assert stored.status == "unsafe"
     assert stored.measured["unsafe"] and "|me| 3.5" in stored.measured["violations"][0]
     made.engine.dispose()
+
+
+def test_a_model_too_long_to_tune_in_a_request_is_refused() -> None:
+    long = body(problem={"structure": 1, "scenario": {"horizon": 100.0, "load_time": 50.0}})
+    with pytest.raises(
+        InvalidJobArgument, match=r"problem.scenario.horizon: .* at most 100,000,000"
+    ):
+        bench.parse_request(long, budget=3_000, max_model_samples=10**8)

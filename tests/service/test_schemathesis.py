@@ -67,7 +67,9 @@ def _database(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathF
 def api_app(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> FastAPI:
     """The app under test, on a database (of each kind) with studies in every state."""
     url = _database(request, tmp_path_factory)
-    jobs = JobSettings(max_runs=20, max_evals=5_000, max_total_evals=20_000)
+    jobs = JobSettings(
+        max_runs=20, max_evals=5_000, max_total_evals=20_000, bench_model_budget=50
+    )  # a bench study's creation tunes the model: briefly here
     app = create_app(
         url,
         job_settings=jobs,
@@ -99,9 +101,10 @@ CHECKS = [
     response_schema_conformance,
     client_errors_are_problem_json,
 ]
-# Routes that compute for each request (simulations, sweeps) get fewer examples, so the whole
+# Routes that compute for each request (simulations, sweeps, a bench study's model tuning)
+# get fewer examples, so the whole
 # run stays within a couple of minutes.
-COMPUTING = r"/(simulate|poles|observer-tradeoff|paper-figures)$"
+COMPUTING = r"/(simulate|poles|observer-tradeoff|paper-figures|bench-studies)$"
 SETTINGS = {
     "deadline": None,
     "suppress_health_check": [HealthCheck.too_slow, HealthCheck.filter_too_much],

@@ -46,7 +46,7 @@ TrialId = Annotated[int, Path(ge=1, le=MAX_ID, description="Trial id.")]
 
 _bearer = HTTPBearer(auto_error=False, description="The bench study's bench_token.")
 BenchBearer = Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]
-BENCH_ERRORS = problem_responses(401, 404, 409, 422)
+BENCH_ERRORS = problem_responses(400, 401, 404, 409, 413, 422)
 
 
 def _bench() -> Any:
@@ -75,23 +75,26 @@ def _json(body: Any, status_code: int = 200, headers: dict[str, str] | None = No
     summary="Create a bench study",
     responses={
         201: {"description": "Created; bench_token is shown only here."},
-        **problem_responses(401, 413, 422),
+        **problem_responses(400, 401, 413, 422),
     },  # fmt: skip
 )
 async def create_bench_study(
     body: BenchStudyCreate, request: Request, settings: JobSettingsDep, _auth: WriteAccess
 ) -> Response:
     """Tune the model, store the study, answer its id and bench token (shown once)."""
-    checked, policy_state = await anyio.to_thread.run_sync(
-        _prepare, body, settings.bench_model_budget
-    )
+    checked, policy_state = await anyio.to_thread.run_sync(_prepare, body, settings)
     return await in_write_session(request, _create, checked, policy_state)
 
 
-def _prepare(body: BenchStudyCreate, budget: int) -> tuple[BenchStudyRequest, dict[str, Any]]:
+def _prepare(
+    body: BenchStudyCreate, settings: JobSettings
+) -> tuple[BenchStudyRequest, dict[str, Any]]:
     """Check the request and tune the model: the slow part, outside any transaction."""
     bench = _bench()
-    checked = bench.parse_request(body.model_dump())
+    budget = settings.bench_model_budget
+    checked = bench.parse_request(
+        body.model_dump(), budget=budget, max_model_samples=settings.bench_max_model_samples
+    )
     return checked, bench.initial_state(checked.problem, checked.seed, budget)
 
 
