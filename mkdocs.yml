@@ -45,6 +45,7 @@ nav:
       - Tune your own drive: tutorials/own-drive.md
       - Compare optimisers: tutorials/compare-optimizers.md
       - Put the controller on a drive: tutorials/controller-on-a-drive.md
+      - Tune on the bench (bench studies): bench-studies.md
       - Reproduce the paper: tutorials/reproduce-the-paper.md
       - "Notebook: tune, plot, compare": tutorials/notebook.md
   - How it works:
