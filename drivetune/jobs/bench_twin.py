@@ -21,7 +21,7 @@ identified ranges and ``Tc`` for the shaft-torque estimate), and
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Protocol
 
 import numpy as np
@@ -72,9 +72,11 @@ class Twin(Protocol):
         ...
 
 
-def step_scenario(experiment: Mapping[str, Any]) -> Scenario:
-    """The engine's scenario of a step experiment (``wref`` a number)."""
-    return Scenario(
+def step_scenario(experiment: Mapping[str, Any], base: Scenario) -> Scenario:
+    """The engine's scenario of a step experiment (``wref`` a number): ``base``'s effects
+    (noise, encoders, delay) with the experiment's reference, load, horizon and Ts."""
+    return replace(
+        base,
         horizon=float(experiment["horizon"]),
         Ts=float(experiment["Ts"]),
         wref=float(experiment["wref"]),
@@ -101,7 +103,7 @@ class ModelTwin:
             t2_scales=problem.inertia,
             plant=problem.plant,
             observer=problem.observer,
-            scenario=step_scenario(experiment),
+            scenario=step_scenario(experiment, problem.scenario),
             options=problem.options,
         )
         J = bench_objective(
