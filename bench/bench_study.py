@@ -122,4 +122,6 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from bench.provenance import measured
+
+    raise SystemExit(measured(main))
