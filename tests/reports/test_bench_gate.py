@@ -323,7 +323,9 @@ def test_gate_fails_on_a_seeded_worse_optimiser(
     def sluggish(run: Any, config: pso.Config) -> None:  # a PSO whose particles barely move
         pso.search(run, dataclasses.replace(config, velocity_clamp=1e-4))
 
-    monkeypatch.setitem(REGISTRY, "pso", dataclasses.replace(REGISTRY["pso"], search=sluggish))
+    # REGISTRY is a read-only mapping over the loaded entries (built-ins and plugins): patch those
+    entries = REGISTRY._loaded()
+    monkeypatch.setitem(entries, "pso", dataclasses.replace(entries["pso"], search=sluggish))
     capsys.readouterr()
     assert main(["bench", "gate", "--baseline", str(tiny_gate), "--no-progress"]) == 1
     out = capsys.readouterr().out
