@@ -8,6 +8,7 @@ request for a study that never ends cannot hang the run.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -64,8 +65,12 @@ def _database(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathF
 @pytest.fixture(
     scope="module", params=["sqlite", pytest.param("postgres", marks=pytest.mark.postgres)]
 )
-def api_app(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> FastAPI:
-    """The app under test, on a database (of each kind) with studies in every state."""
+def api_app(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> Iterator[FastAPI]:
+    """The app under test, on a database (of each kind) with studies in every state, running
+    (its lifespan entered) while the module's tests call it: after its shutdown the progress
+    streams answer 503 "shutting down", as a stopping server does."""
     url = _database(request, tmp_path_factory)
     jobs = JobSettings(
         max_runs=20, max_evals=5_000, max_total_evals=20_000, bench_model_budget=50
@@ -89,7 +94,7 @@ def api_app(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFac
             finish_runs(url, finished, structure=spec["problem"]["structure"])
         claim_one(url)  # a running run in the last study
         client.post(f"{API}/studies", json=study_spec(runs=2))  # and a queued study
-    return app
+        yield app
 
 
 # The document does not depend on the database: read it from an app on an unused in-memory one.

@@ -165,6 +165,7 @@ def create_app(
             engine.url.render_as_string(hide_password=True),
             "need a bearer token" if service.token else "are open (no DRIVETUNE_API_TOKEN)",
         )
+        progress.start()
         try:
             if close_streams_on_signal:
                 with on_shutdown_signal(progress.close):

@@ -263,6 +263,11 @@ class ProgressHub:
         finally:
             self._leave(feed, client)
 
+    def start(self) -> None:
+        """Accept streams (again): the app's lifespan calls it at every start, so an app whose
+        lifespan runs anew (a test client, a reload) serves streams after an earlier shutdown."""
+        self._closing = False
+
     def close(self) -> None:
         """Begin the shutdown: every stream ends now (with a comment), no new one opens."""
         if self._closing:
