@@ -10,7 +10,9 @@ output says, in one shared form that ``docsite/results_pages.py`` lifts onto the
   code (packed-double FMAs counted by register: zmm = 512-bit, ymm = 256-bit) — only for
   benchmarks of the engine (``kernel=True``; a fresh compile takes a few seconds);
 - the load: the load average before (header) and after (footer), and whether the machine was
-  shared — said only when the load says so (a load average above half the cores);
+  shared — said only when the load says so: before, a load average above half the cores; after,
+  the load average less the benchmark's own CPUs (its processes' CPU time over its wall time,
+  :func:`own_cpus`) above half the cores;
 - the commit (and whether the tree had uncommitted changes), the date and the command.
 
     if __name__ == "__main__":  # in every bench/*.py
@@ -26,8 +28,10 @@ import functools
 import os
 import platform
 import re
+import resource
 import subprocess
 import sys
+import time
 from collections import Counter
 from collections.abc import Callable, Sequence
 from datetime import UTC, datetime
@@ -247,17 +251,38 @@ def load_average() -> tuple[float, float, float]:
     return os.getloadavg()
 
 
-def load_line(when: str, load: tuple[float, float, float]) -> str:
-    """The load average, and whether the machine was shared — only when the load says so."""
+def load_line(when: str, load: tuple[float, float, float], own: float = 0.0) -> str:
+    """The load average, and whether the machine was shared — only when the load says so.
+
+    ``own`` is the CPUs the benchmark itself kept busy (:func:`own_cpus`): a benchmark that runs
+    two threads on two cores raises the load average to 2 by itself, which is not sharing.
+    """
     cores = usable_cores()
     values = " ".join(f"{v:.2f}" for v in load)
-    busy = load[0] > 0.5 * cores
+    others = max(0.0, load[0] - own)
+    busy = others > 0.5 * cores
+    mine = f"; this benchmark's own processes {own:.2f} CPUs" if own else ""
     verdict = (
-        f"shared: other work was running, 1-minute load {load[0]:.2f} on {cores} cores"
+        f"shared: other work was running, 1-minute load {load[0]:.2f} on {cores} cores{mine}"
         if busy
-        else f"quiet: 1-minute load {load[0]:.2f} on {cores} cores"
+        else f"quiet: 1-minute load {load[0]:.2f} on {cores} cores{mine}"
     )
     return f"load average {when}: {values} ({verdict})"
+
+
+def cpu_seconds() -> float:
+    """CPU time (user + system) of this process and of its children that have ended."""
+    total = 0.0
+    for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN):
+        usage = resource.getrusage(who)
+        total += usage.ru_utime + usage.ru_stime
+    return total
+
+
+def own_cpus(cpu_start: float, wall_start: float) -> float:
+    """The CPUs the benchmark kept busy on average since ``cpu_start``/``wall_start``."""
+    wall = time.monotonic() - wall_start
+    return (cpu_seconds() - cpu_start) / wall if wall > 0 else 0.0
 
 
 def header(command: str | None = None, *, kernel: bool = False) -> str:
@@ -275,9 +300,9 @@ def header(command: str | None = None, *, kernel: bool = False) -> str:
     return "\n".join([lines[0], *(f"#   {line}" for line in lines[1:])])
 
 
-def footer() -> str:
-    """The line a benchmark prints after its figures: the load while it ran."""
-    return f"# {load_line('after', load_average())}"
+def footer(own: float = 0.0) -> str:
+    """The line a benchmark prints after its figures: the load while it ran, less its own."""
+    return f"# {load_line('after', load_average(), own)}"
 
 
 def _relative(argv: list[str]) -> list[str]:
@@ -298,8 +323,9 @@ def measured(main: Callable[[], int | None], *, kernel: bool = False) -> int:
     """
     out = sys.stderr if "--json" in sys.argv else sys.stdout
     print(header(kernel=kernel), file=out, flush=True)
+    cpu_start, wall_start = cpu_seconds(), time.monotonic()
     code = main()
-    print(footer(), file=out, flush=True)
+    print(footer(own_cpus(cpu_start, wall_start)), file=out, flush=True)
     return int(code or 0)
 
 

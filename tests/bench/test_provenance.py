@@ -4,6 +4,9 @@ vector width read from assembly, one header that every benchmark prints."""
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -65,6 +68,23 @@ def test_the_machine_is_called_shared_only_when_the_load_says_so() -> None:
     assert "quiet" in provenance.load_line("before", (0.1 * cores, 0.0, 0.0))
     busy = provenance.load_line("before", (2.0 * cores, 0.0, 0.0))
     assert "shared" in busy and "quiet" not in busy
+
+
+def test_a_benchmark_s_own_load_does_not_make_the_machine_shared() -> None:
+    cores = provenance.usable_cores()
+    alone = provenance.load_line("after", (1.0 * cores, 0.0, 0.0), own=1.0 * cores)
+    assert "quiet" in alone and "own processes" in alone
+    beside = provenance.load_line("after", (2.0 * cores, 0.0, 0.0), own=1.0 * cores)
+    assert "shared" in beside
+
+
+def test_own_cpus_counts_the_cpu_time_of_the_benchmark_s_children() -> None:
+    cpu_start, wall_start = provenance.cpu_seconds(), time.monotonic()
+    burn = "import time\nwhile time.process_time() < 0.3: pass"
+    subprocess.run([sys.executable, "-c", burn], check=True)  # 0.3 CPU-s, however loaded
+    assert provenance.cpu_seconds() - cpu_start >= 0.3
+    own = provenance.own_cpus(cpu_start, wall_start)
+    assert own >= 0.3 / (time.monotonic() - wall_start)  # its wall time is at most this one
 
 
 def test_the_header_is_the_block_the_results_pages_read() -> None:
