@@ -15,11 +15,9 @@ and the same for one unstable loop for reference (not part of the worst case).
 from __future__ import annotations
 
 import argparse
-import os
 import platform
 import subprocess
 import sys
-from datetime import UTC, datetime
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -35,21 +33,6 @@ IMPLEMENTATIONS = (("c", "double"), ("python", "double"), ("fmu", "double"), ("c
 FMA_FLAGS = (*(f for f in COMPILE_FLAGS if f != "-ffp-contract=off"), "-mfma", "-ffp-contract=fast")
 
 
-def cpu_model() -> str:
-    """``lscpu``'s model name, family and model, and the CPU count (the machine the figures are
-    from)."""
-    fields = {}
-    for line in subprocess.run(["lscpu"], capture_output=True, text=True).stdout.splitlines():
-        key, _, value = line.partition(":")
-        fields[key.strip()] = value.strip()
-    avx512 = ", AVX-512" if "avx512f" in fields.get("Flags", "").split() else ""
-    return (
-        f"{fields.get('Model name', '?')} family {fields.get('CPU family', '?')} model "
-        f"{fields.get('Model', '?')}{avx512}, {fields.get('CPU(s)', '?')} cores under "
-        f"{fields.get('Hypervisor vendor', 'no hypervisor')}"
-    )
-
-
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--fma", action="store_true", help="compile with -mfma -ffp-contract=fast")
@@ -57,12 +40,7 @@ def main() -> int:
     flags = FMA_FLAGS if args.fma else COMPILE_FLAGS
     implementations = tuple(i for i in IMPLEMENTATIONS if not (args.fma and i[0] == "fmu"))
     cc = subprocess.run(["cc", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
-    commit = subprocess.run(
-        ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True
-    ).stdout.strip()
-    print(f"commit {commit}, {datetime.now(UTC):%Y-%m-%d %H:%M} UTC, {cpu_model()}")
     print(f"{platform.machine()}, {cc}, flags: {' '.join(flags)}")
-    print(f"load average: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     header = ["case", "noise σ", *(f"{kind} {real}" for kind, real in implementations)]
     rows = []
     worst = {impl: 0.0 for impl in implementations}
