@@ -62,9 +62,6 @@ PAGES: tuple[ResultPage, ...] = (
         "--seed 0",
         "Equal budgets, 12 seeded runs per optimiser and structure: J statistics, fixed-budget "
         "gaps, fixed-target runs and ERT, pairwise tests (Holm-adjusted).",
-        note="Its figures are J values and evaluation counts, which do not depend on the "
-        "machine; its timing line (CPU and wall time) does, and its header does not name the "
-        'machine beyond "the shared 2-core development machine" of 2026-12-15.',
     ),
     ResultPage(
         "auto-tuner",
