@@ -8,8 +8,9 @@ per evaluation. Sections of the output:
    measured per-instruction costs, and the kernel's limit: FMA, add, load and store counts per
    vector of lanes and sample, counted in the compiled loops, against the pipes and ports;
 2. what LLVM emits for the kernel (zmm = 512-bit, ymm = 256-bit packed FMAs; on AVX-512 hosts
-   the engine asks for 512-bit vectors and the rate with LLVM's default 256-bit preference is
-   measured in a child process, ``NUMBA_CPU_FEATURES`` = the plain host features);
+   the engine asks for 512-bit vectors, and the A/B against LLVM's default 256-bit preference
+   runs two child processes in turn on the same candidates, ``NUMBA_CPU_FEATURES`` = the plain
+   host features in the second; the paired ratio's median and quartiles are printed);
 3. block sizes at a large batch (how ``DEFAULT_BLOCK`` was chosen);
 4. kernel only (``run_batch``) and with the linear growth test (``Problem.evaluate``) at batch
    1, 32, 256, 4,096 and 100,000, threads 1 and all: wall-clock rate and rate per CPU-second
@@ -420,11 +421,15 @@ def with_growth_test(problem: Problem, threads: int, block: int | None = None):
     return lambda X: problem.evaluate(X, threads=threads, block=block)
 
 
-def llvm_default_width_rate(batch: int) -> float | None:
-    """Kernel-only CPU rate with LLVM's own vector preference (256 bits on this target).
+def width_rates(batch: int, rounds: int) -> list[tuple[float, float]] | None:
+    """Kernel-only CPU rates of the engine's 512-bit preference and LLVM's default, paired.
 
-    Run in a child whose ``NUMBA_CPU_FEATURES`` is the plain host feature list, so
-    ``drivetune.engine.kernels`` leaves the target alone, with its own numba cache.
+    Each round runs two children, in turn, on the same candidates (seed 0): one as the engine
+    sets numba's target (512-bit vectors preferred on AVX-512 hosts) and one whose
+    ``NUMBA_CPU_FEATURES`` is the plain host feature list, so ``drivetune.engine.kernels``
+    leaves the target alone (LLVM's default, 256 bits on AMD's and Intel's AVX-512 targets);
+    each variant has its own numba cache, compiled once. Returns ``(engine, llvm_default)``
+    CPU rates per round, or None if a child fails.
     """
     import llvmlite.binding as llvm
 
@@ -434,18 +439,32 @@ def llvm_default_width_rate(batch: int) -> float | None:
         "engine = importlib.util.module_from_spec(spec); spec.loader.exec_module(engine)\n"
         "import numpy as np\n"
         "p = engine.Problem(structure=1)\n"
-        f"r = engine.rates(engine.kernel_only(p, 1), {batch}, 5, np.random.default_rng(0), p)\n"
+        f"r = engine.rates(engine.kernel_only(p, 1), {batch}, 3, np.random.default_rng(0), p)\n"
         "print(json.dumps(r))\n"
     )
     features = llvm.get_host_cpu_features().flatten()
-    with tempfile.TemporaryDirectory() as cache:
-        env = {**os.environ, "NUMBA_CPU_FEATURES": features, "NUMBA_CACHE_DIR": cache}
-        result = subprocess.run(
-            [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=False
+    pairs = []
+    with tempfile.TemporaryDirectory() as engine_cache, tempfile.TemporaryDirectory() as plain:
+        variants = (
+            {"NUMBA_CACHE_DIR": engine_cache},
+            {"NUMBA_CPU_FEATURES": features, "NUMBA_CACHE_DIR": plain},
         )
-    if result.returncode != 0:
-        return None
-    return json.loads(result.stdout.strip().splitlines()[-1])["cpu"]
+        base = {k: v for k, v in os.environ.items() if k != "NUMBA_CPU_FEATURES"}
+        for _ in range(rounds):
+            pair = []
+            for variant in variants:
+                result = subprocess.run(
+                    [sys.executable, "-c", code],
+                    env={**base, **variant},
+                    capture_output=True,
+                    text=True,
+                    check=False,
+                )
+                if result.returncode != 0:
+                    return None
+                pair.append(json.loads(result.stdout.strip().splitlines()[-1])["cpu"])
+            pairs.append((pair[0], pair[1]))
+    return pairs
 
 
 def _child_cpu() -> float:
@@ -631,14 +650,23 @@ def main() -> int:
             "kernels.prefer_512_bit_vectors() leaves numba's target alone"
         )
     elif not args.quick:
-        engine_width = rates(kernel_only(problem, 1), 256, args.repeats, rng, problem)["cpu"]
-        llvm_default = llvm_default_width_rate(256)
-        report["vector_width_experiment"] = {"engine": engine_width, "llvm_default": llvm_default}
-        if llvm_default is not None:
+        pairs = width_rates(256, max(args.repeats, 3))
+        if pairs is not None:
+            engine_width = statistics.median(p[0] for p in pairs)
+            llvm_default = statistics.median(p[1] for p in pairs)
+            ratios = sorted(p[0] / p[1] for p in pairs)
+            q1, q3 = (float(q) for q in np.percentile(ratios, [25, 75]))
+            report["vector_width_experiment"] = {
+                "engine": engine_width,
+                "llvm_default": llvm_default,
+                "ratios": ratios,
+            }
             log(
-                f"  kernel only, batch 256, per CPU-second: 512-bit preferred (the engine's"
-                f" choice) {engine_width:,.0f}, LLVM's default (256-bit) {llvm_default:,.0f}"
-                f" -> {engine_width / llvm_default:.2f}x"
+                f"  kernel only, batch 256, per CPU-second, {len(pairs)} rounds of two child "
+                f"processes in turn on the same candidates: 512-bit preferred (the engine's "
+                f"choice) {engine_width:,.0f}, LLVM's default (256-bit) {llvm_default:,.0f}; "
+                f"paired ratio median {statistics.median(ratios):.2f}x "
+                f"(quartiles {q1:.2f}-{q3:.2f})"
             )
 
     # 3. block sizes
