@@ -58,6 +58,7 @@ from drivetune.jobs.errors import (
 )
 from drivetune.jobs.models import (
     TERMINAL_TRIAL_STATUSES,
+    BenchCompute,
     BenchStudy,
     BenchStudyStatus,
     BenchTrial,
@@ -129,17 +130,15 @@ def token_digest(token: str) -> str:
 def create_bench_study(
     session: Session,
     request: BenchStudyRequest,
-    policy_state: dict[str, Any] | None = None,
     *,
     now: datetime,
+    budget: int = MODEL_BUDGET,
 ) -> tuple[BenchStudy, str]:
-    """Store the study with the model tuned (``policy_state`` from :func:`initial_state`,
-    computed here when omitted); return it and its bench token.
+    """Store the study with its model's tuning (``budget`` evaluations) left to a worker
+    (:mod:`drivetune.jobs.bench_work`); return it and its bench token.
 
     The token is returned once and stored only as its digest.
     """
-    if policy_state is None:
-        policy_state = initial_state(request.problem, request.seed)
     token = secrets.token_urlsafe(32)
     study = BenchStudy(
         problem=request.problem.to_dict(),
@@ -149,22 +148,127 @@ def create_bench_study(
         seed=request.seed,
         token_hash=token_digest(token),
         status=BenchStudyStatus.RUNNING.value,
-        policy_state=policy_state,
+        policy_state={"budget": budget},
         created_at=now,
         updated_at=now,
     )
+    _request_compute(study, BenchCompute.MODEL)
     session.add(study)
     session.flush()
     log_after_commit(
         session,
         log,
-        "created bench study %d (structure %d, %d experiments, seed %d)",
+        "created bench study %d (structure %d, %d experiments, seed %d); its model's tuning "
+        "waits for a worker",
         study.id,
         request.problem.structure,
         request.max_experiments,
         request.seed,
     )
     return study, token
+
+
+#: What a study waits for while its computation is pending, by :class:`BenchCompute`.
+COMPUTE_DOING = {
+    BenchCompute.MODEL: "tuning the model",
+    BenchCompute.CALIBRATION: "calibrating the twin from trial 1 (the fit and its tuning)",
+}
+
+
+def _request_compute(study: BenchStudy, task: BenchCompute) -> None:
+    """Leave ``task`` to a worker: no lease yet, no attempt used."""
+    study.compute = task.value
+    study.compute_owner = study.compute_token = study.compute_expires_at = None
+    study.compute_attempts = 0
+
+
+def compute_reason(study: BenchStudy, now: datetime) -> str:
+    """What a study with a pending computation is doing, or waiting for: a worker that has
+    leased it, or one to lease it (none has, or the last one's lease expired)."""
+    assert study.compute is not None
+    doing = COMPUTE_DOING[BenchCompute(study.compute)]
+    expires = study.compute_expires_at
+    if study.compute_token is not None and expires is not None and expires >= now:
+        return (
+            f"{doing}: worker {study.compute_owner} is computing it (attempt "
+            f"{study.compute_attempts}, lease until {expires.isoformat(timespec='seconds')})"
+        )
+    if study.compute_attempts:
+        return (
+            f"{doing}: waiting for a worker (the lease of {study.compute_owner} expired on "
+            f"attempt {study.compute_attempts}; another worker will redo it)"
+        )
+    return (
+        f"{doing}: waiting for a worker (none has claimed it yet; is `drivetune worker` or "
+        "`drivetune serve` with workers running?)"
+    )
+
+
+def compute_inputs(study: BenchStudy) -> dict[str, Any]:
+    """Everything :func:`run_compute` needs of the study, JSON-safe (a worker reads it in its
+    claim's transaction and computes after that transaction ended)."""
+    inputs: dict[str, Any] = {
+        "problem": study.problem,
+        "experiment": study.experiment,
+        "limits": study.limits,
+        "seed": study.seed,
+        "budget": int(study.policy_state.get("budget", MODEL_BUDGET)),
+    }
+    if study.compute == BenchCompute.CALIBRATION:
+        trial = study.trials[0]
+        inputs["traces"] = trial.traces
+        inputs["trial_experiment"] = trial.experiment
+    return inputs
+
+
+def run_compute(task: str, inputs: Mapping[str, Any]) -> dict[str, Any]:
+    """A study's computation from :func:`compute_inputs` alone (no database): the model's
+    tuning (:func:`~drivetune.jobs.bench_policy.initial_state`) or the calibration
+    (:func:`~drivetune.jobs.bench_calibration.calibrate`). Deterministic in its inputs."""
+    problem = Problem.from_dict(inputs["problem"])
+    budget = int(inputs["budget"])
+    if task == BenchCompute.MODEL:
+        return initial_state(problem, int(inputs["seed"]), budget)
+    traces = parse_traces(inputs["traces"], inputs["trial_experiment"])
+    return calibrate(
+        problem,
+        inputs["experiment"],
+        Limits(**inputs["limits"]),
+        [traces],
+        seed=int(inputs["seed"]),
+        budget=budget,
+    )
+
+
+def store_compute(
+    session: Session, study: BenchStudy, result: Mapping[str, Any], *, now: datetime
+) -> None:
+    """Keep a finished computation's ``result`` (the caller has checked the lease) and go on:
+    the study offers its next trial. A model whose tuning failed (``{"error"}``) ends the
+    study; a failed calibration leaves the model as the twin (:func:`calibrated_twin`)."""
+    task = BenchCompute(str(study.compute))
+    study.compute = study.compute_owner = study.compute_token = study.compute_expires_at = None
+    study.updated_at = now
+    if task == BenchCompute.MODEL:
+        study.policy_state = {**study.policy_state, **result}
+        if "error" in result:
+            study.status = BenchStudyStatus.DONE.value
+            study.finished_at = now
+            study.reason = f"tuning the model failed: {result['error']}"
+            log_after_commit(session, log, "bench study %d: %s", study.id, study.reason)
+            return
+        log_after_commit(
+            session,
+            log,
+            "bench study %d: the model tuned (J %.6g, %d evaluations)",
+            study.id,
+            result["model_J"],
+            result["model_nfev"],
+        )
+    else:
+        study.policy_state = {**study.policy_state, "calibration": dict(result)}
+        _log_calibration(session, study, result)
+    _advance(session, study, now)
 
 
 def get_bench_study(session: Session, study_id: int, *, lock: bool = False) -> BenchStudy:
@@ -225,16 +329,19 @@ def _state(study: BenchStudy, problem: Problem) -> StudyState:
 
 
 def _advance(session: Session, study: BenchStudy, now: datetime) -> None:
-    """Ask the policy what next unless a trial is pending; store its trials and verdict."""
-    if study.status == BenchStudyStatus.DONE:
+    """Ask the policy what next unless a trial is pending or a computation is; store its
+    trials and verdict, or leave the calibration to a worker when it is due."""
+    if study.status == BenchStudyStatus.DONE or study.compute is not None:
         return
     if any(t.status == TrialStatus.PENDING for t in study.trials):
         return
     problem = Problem.from_dict(study.problem)
     state = _state(study, problem)
-    if needs_calibration(state):
-        _calibrate(session, study, problem)
-        state = _state(study, problem)
+    if needs_calibration(state):  # a worker's job: no computation inside a transaction
+        _request_compute(study, BenchCompute.CALIBRATION)
+        study.reason = COMPUTE_DOING[BenchCompute.CALIBRATION]
+        study.updated_at = now
+        return
     decision = decide(state, study_twin(study))
     for proposal in decision.proposals:
         refused = proposal.refusal is not None
@@ -278,20 +385,7 @@ def _advance(session: Session, study: BenchStudy, now: datetime) -> None:
         log_after_commit(session, log, "bench study %d is done: %s", study.id, decision.reason)
 
 
-def _calibrate(session: Session, study: BenchStudy, problem: Problem) -> None:
-    """Identify the twin from the identification trial's traces and tune it; store it."""
-    trial = study.trials[0]
-    assert trial.traces is not None  # measured (needs_calibration)
-    traces = parse_traces(trial.traces, trial.experiment)
-    calibration = calibrate(
-        problem,
-        study.experiment,
-        Limits(**study.limits),
-        [traces],
-        seed=study.seed,
-        budget=int(study.policy_state.get("budget", MODEL_BUDGET)),
-    )
-    study.policy_state = {**study.policy_state, "calibration": calibration}
+def _log_calibration(session: Session, study: BenchStudy, calibration: Mapping[str, Any]) -> None:
     if "error" in calibration:
         log_after_commit(session, log, "bench study %d: %s", study.id, calibration["error"])
         return
@@ -366,6 +460,8 @@ def suggest(
     ]
     if held:
         return Suggestion(held[0], False, study.reason or "")
+    if study.compute is not None:
+        return Suggestion(None, False, compute_reason(study, now))
     _advance(session, study, now)
     pending = [t for t in study.trials if t.status == TrialStatus.PENDING]
     if not pending:
@@ -592,15 +688,18 @@ def trial_view(trial: BenchTrial) -> dict[str, Any]:
     }
 
 
-def study_view(study: BenchStudy) -> dict[str, Any]:
-    """Everything ``GET /bench-studies/{id}`` shows (never the token)."""
+def study_view(study: BenchStudy, *, now: datetime) -> dict[str, Any]:
+    """Everything ``GET /bench-studies/{id}`` shows (never the token); while a computation is
+    pending, ``reason`` says what it is and whom it waits for, and ``compute`` its lease."""
     trials = list(study.trials)
     problem = Problem.from_dict(study.problem)
     state = study.policy_state
+    pending = study.compute is not None
     return {
         "id": study.id,
         "status": study.status,
-        "reason": study.reason,
+        "reason": compute_reason(study, now) if pending else study.reason,
+        "compute": None if not pending else compute_view(study),
         "problem": study.problem,
         "experiment": study.experiment,
         "limits": study.limits,
@@ -610,13 +709,24 @@ def study_view(study: BenchStudy) -> dict[str, Any]:
         "refused": sum(1 for t in trials if t.status == TrialStatus.REFUSED),
         "unsafe": sum(1 for t in trials if t.status == TrialStatus.UNSAFE),
         "open": sum(1 for t in trials if t.status not in TERMINAL_TRIAL_STATUSES),
-        "model": {"gains": state["model_optimum"], "J": state["model_J"]},
+        "model": {"gains": state.get("model_optimum"), "J": state.get("model_J")},
         "twin": twin_view(problem, state.get("calibration")),
         "recommendation": study.recommendation,
         "trials": [trial_view(t) for t in trials],
         "created_at": study.created_at.isoformat(),
         "updated_at": study.updated_at.isoformat(),
         "finished_at": study.finished_at.isoformat() if study.finished_at else None,
+    }
+
+
+def compute_view(study: BenchStudy) -> dict[str, Any]:
+    """A pending computation as the study's view shows it."""
+    expires = study.compute_expires_at
+    return {
+        "task": study.compute,
+        "owner": study.compute_owner,
+        "attempts": study.compute_attempts,
+        "lease_expires_at": expires.isoformat() if expires else None,
     }
 
 

@@ -79,6 +79,14 @@ class BenchStudyStatus(StrEnum):
     DONE = "done"
 
 
+class BenchCompute(StrEnum):
+    """A bench study's computation a worker does: tune the model (at creation), or identify
+    and tune the twin (after the identification trial's result)."""
+
+    MODEL = "model"
+    CALIBRATION = "calibration"
+
+
 class TrialStatus(StrEnum):
     """States of a bench trial.
 
@@ -282,6 +290,13 @@ class BenchStudy(Base):
     created_at: Mapped[datetime] = mapped_column(UTCDateTime())
     updated_at: Mapped[datetime] = mapped_column(UTCDateTime())
     finished_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
+    # the study's pending computation (:class:`BenchCompute`, None for none), which a worker
+    # leases like a run (:mod:`drivetune.jobs.bench_work`): owner, fencing token, expiry
+    compute: Mapped[str | None] = mapped_column(String(16))
+    compute_owner: Mapped[str | None] = mapped_column(String(200))
+    compute_token: Mapped[str | None] = mapped_column(String(36))
+    compute_expires_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
+    compute_attempts: Mapped[int] = mapped_column(Integer, default=0, server_default="0")
 
     trials: Mapped[list[BenchTrial]] = relationship(
         back_populates="study", order_by="BenchTrial.position", cascade="all, delete-orphan"

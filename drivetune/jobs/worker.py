@@ -31,6 +31,7 @@ from typing import Any, TypeVar
 
 from sqlalchemy.exc import SQLAlchemyError
 
+from drivetune.jobs.bench_work import BenchWork
 from drivetune.jobs.connectivity import DatabaseLink, describe_error, is_outage
 from drivetune.jobs.db import make_engine
 from drivetune.jobs.errors import InvalidJobArgument, RunStopped
@@ -206,6 +207,10 @@ class Worker:
         Computes one run (:func:`drivetune.jobs.runner.execute_run`).
     study_ids
         Work only on the runs of these studies (all studies when None).
+    bench
+        Bench studies' computations to do when no run is queued
+        (:mod:`drivetune.jobs.bench_work`); by default those of the queue's database, unless
+        ``study_ids`` restricts the worker to some studies' runs.
     """
 
     def __init__(
@@ -215,8 +220,12 @@ class Worker:
         owner: str | None = None,
         execute: Executor = execute_run,
         study_ids: tuple[int, ...] | None = None,
+        bench: BenchWork | None = None,
     ) -> None:
         self.queue = queue
+        if bench is None and study_ids is None:
+            bench = BenchWork(queue.engine, settings=queue.settings, clock=queue.clock)
+        self.bench = bench
         self.owner = owner or default_owner()
         self.execute = execute
         self.study_ids = study_ids
@@ -254,6 +263,9 @@ class Worker:
             reached, lease, wait = self._attempt(
                 lambda: self.queue.claim(self.owner, self.study_ids), "claiming a run"
             )
+            if lease is None and reached and self.bench is not None:
+                if self._bench_computation():
+                    continue
             if lease is None:
                 if reached and exit_when_idle:
                     reached, open_runs, wait = self._attempt(
@@ -269,6 +281,21 @@ class Worker:
                 break
         log.info("worker %s stopped after %d runs", self.owner, claimed)
         return claimed
+
+    def _bench_computation(self) -> bool:
+        """Claim and do one bench study's computation; True when one was claimed."""
+        assert self.bench is not None
+        bench = self.bench
+        reached, lease, _ = self._attempt(
+            lambda: bench.claim(self.owner), "claiming a bench computation"
+        )
+        if lease is None:
+            return False
+        try:
+            bench.process(lease)
+        except SQLAlchemyError as exc:  # its lease expires and another claim redoes it
+            self.link.failed(exc, f"storing bench study {lease.study_id}'s computation")
+        return True
 
     def _attempt(self, call: Callable[[], T], doing: str) -> tuple[bool, T | None, float]:
         """``(True, call(), 0)``, or ``(False, None, backoff)`` when the database failed."""

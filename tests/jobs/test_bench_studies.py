@@ -1,4 +1,5 @@
-"""Bench studies in the database: leases, fencing, expiry, idempotent results, tokens, the gate.
+"""Bench studies in the database: leases, fencing, expiry, idempotent results, tokens, the gate,
+and the computations a worker leases (the model's tuning, the calibration).
 
 The protocol's state machine on SQLite and PostgreSQL with a hand-driven clock; the traces are
 synthetic (their values only have to be well-formed here: the loop on a real bench is
@@ -19,6 +20,7 @@ from drivetune.engine.parameters import Plant, Scenario
 from drivetune.engine.simulation import simulate
 from drivetune.jobs import bench_studies as bench
 from drivetune.jobs.bench_policy import initial_state
+from drivetune.jobs.bench_work import BenchWork
 from drivetune.jobs.db import make_engine, session_factory
 from drivetune.jobs.errors import (
     BenchTokenRejected,
@@ -27,6 +29,7 @@ from drivetune.jobs.errors import (
     LeaseConflict,
 )
 from drivetune.jobs.models import BenchStudy, BenchTrial
+from drivetune.jobs.settings import JobSettings
 
 from .conftest import FakeClock
 
@@ -36,6 +39,7 @@ LEASE = timedelta(seconds=30)
 TWIN_BUDGET = 300  # the identified twin's tuning: quick
 BENCH_PLANT = Plant(T2n=0.285 * 1.3, Tc=0.0026 * 0.8)  # the mismatched bench, for identification
 ATTEMPTS = 3
+COMPUTE_LEASE = 60.0  # a worker's lease on a bench computation (s)
 
 
 def body(**changes: Any) -> dict[str, Any]:
@@ -67,9 +71,10 @@ def traces(shift: float = 0.0, n: int = 800, Ts: float = 5e-4) -> dict[str, list
 
 
 class Bench:
-    """One study on one database, each call its own committed transaction."""
+    """One study on one database, each call its own committed transaction; its model's tuning
+    (``tuned``, computed once for the module) stored as a worker stores it."""
 
-    def __init__(self, url: str, tuned: dict[str, Any], **changes: Any) -> None:
+    def __init__(self, url: str, tuned: dict[str, Any] | None, **changes: Any) -> None:
         self.engine = make_engine(url)
         self.factory = session_factory(self.engine, write=True)
         self.clock = FakeClock()
@@ -77,10 +82,24 @@ class Bench:
             study, self.token = bench.create_bench_study(
                 session,
                 bench.parse_request(body(**changes), budget=3_000, max_model_samples=10**8),
-                tuned,
                 now=self.clock(),
+                budget=TWIN_BUDGET,
             )
             self.id = study.id
+        if tuned is not None:
+            lease = self.worker("model-worker").claim("model-worker")
+            assert lease is not None and lease.task == "model"
+            assert self.worker("model-worker").store(lease, tuned)
+
+    def worker(self, name: str = "worker") -> BenchWork:
+        settings = JobSettings(lease_seconds=COMPUTE_LEASE, heartbeat_seconds=5.0)
+        return BenchWork(self.engine, settings=settings, clock=self.clock)
+
+    def work(self, name: str = "worker") -> bool:
+        """Do the study's pending computation as a worker does; False when none is pending."""
+        worker = self.worker(name)
+        lease = worker.claim(name)
+        return lease is not None and worker.process(lease)
 
     def __call__(self, work: Any, *args: Any, **kwargs: Any) -> Any:
         with self.factory.begin() as session:
@@ -88,6 +107,10 @@ class Bench:
 
     def suggest(self, client: str) -> bench.Suggestion:
         return self(bench.suggest, client, lease=LEASE, max_attempts=ATTEMPTS)
+
+    def view(self) -> dict[str, Any]:
+        with Session(self.engine) as session:
+            return bench.study_view(bench.get_bench_study(session, self.id), now=self.clock())
 
     def trials(self) -> list[BenchTrial]:
         with Session(self.engine) as session:
@@ -247,6 +270,9 @@ def test_the_whole_study_identifies_verifies_refines_and_recommends(study: Bench
     shifts = iter([0.02, 0.0])
     while True:
         got = study.suggest("bench-a")
+        if got.trial is None and got.reason.startswith("calibrating"):
+            assert not got.done and study.work()
+            continue
         if got.trial is None:
             assert got.done
             break
@@ -266,7 +292,7 @@ def test_the_whole_study_identifies_verifies_refines_and_recommends(study: Bench
     assert all(t.experiment == EXPERIMENT for t in trials[1:])
     with Session(study.engine) as session:
         row = bench.get_bench_study(session, study.id)
-        view = bench.study_view(row)
+        view = bench.study_view(row, now=study.clock())
         calibration = row.policy_state["calibration"]
     assert view["status"] == "done" and view["experiments_used"] == 3
     twin = view["twin"]
@@ -292,6 +318,8 @@ def test_the_same_results_give_the_same_trials(db_url: str, tuned: dict[str, Any
             gains.append(got.trial.gains)
             result = engine_traces(got.trial) if shift is None else traces(shift=shift)
             made(bench.report, got.trial.id, "bench-a", result)
+            if shift is None:
+                assert made.work()  # the calibration
         runs.append(gains)
         made.engine.dispose()
     assert runs[0] == runs[1]
@@ -328,3 +356,94 @@ def test_a_model_too_long_to_tune_in_a_request_is_refused() -> None:
         InvalidJobArgument, match=r"problem.scenario.horizon: .* at most 100,000,000"
     ):
         bench.parse_request(long, budget=3_000, max_model_samples=10**8)
+
+
+def test_a_new_study_waits_for_a_worker_to_tune_its_model_and_says_so(db_url: str) -> None:
+    made = Bench(db_url, None)  # no worker has tuned the model
+    view = made.view()
+    assert view["status"] == "running" and view["model"] == {"gains": None, "J": None}
+    assert view["compute"]["task"] == "model" and view["compute"]["owner"] is None
+    assert view["reason"].startswith("tuning the model: waiting for a worker (none has claimed")
+    got = made.suggest("bench-a")
+    assert got.trial is None and not got.done and got.reason == view["reason"]
+    assert made.trials() == []
+    lease = made.worker("w1").claim("w1")
+    assert lease is not None and lease.task == "model" and lease.attempts == 1
+    assert "worker w1 is computing it (attempt 1" in made.suggest("bench-a").reason
+    assert made.worker("w1").process(lease)
+    view = made.view()
+    assert view["compute"] is None and view["model"]["gains"] is not None
+    got = made.suggest("bench-a")
+    assert got.trial is not None and got.trial.kind == "identification"
+    assert got.trial.gains == view["model"]["gains"]
+    made.engine.dispose()
+
+
+def test_the_identifications_result_leaves_the_calibration_to_a_worker(study: Bench) -> None:
+    first = study.suggest("bench-a")
+    assert first.trial is not None
+    study(bench.report, first.trial.id, "bench-a", engine_traces(first.trial))
+    with Session(study.engine) as session:  # stored, not computed, by the result
+        row = bench.get_bench_study(session, study.id)
+        assert row.compute == "calibration" and "calibration" not in row.policy_state
+    for client in ("bench-a", "bench-b"):
+        waiting = study.suggest(client)
+        assert waiting.trial is None and not waiting.done
+        assert waiting.reason.startswith("calibrating the twin from trial 1")
+        assert "waiting for a worker" in waiting.reason
+    assert study.view()["compute"]["task"] == "calibration"
+    assert study.work("w1")
+    view = study.view()
+    assert view["compute"] is None and view["twin"]["identified"]
+    offered = study.suggest("bench-a")
+    assert offered.trial is not None and offered.trial.kind == "verification"
+    assert offered.trial.gains == view["twin"]["optimum"]["gains"]
+    assert not study.work()  # nothing left to compute
+
+
+def test_a_worker_lost_mid_calibration_loses_nothing(
+    db_url: str, tuned: dict[str, Any], study: Bench
+) -> None:
+    """The calibration's lease expires, another worker redoes it, the late worker's result is
+    refused, and the study goes on as an undisturbed one."""
+    undisturbed = Bench(db_url, tuned)
+    for made, lost in ((undisturbed, False), (study, True)):
+        first = made.suggest("bench-a")
+        assert first.trial is not None
+        made(bench.report, first.trial.id, "bench-a", engine_traces(first.trial))
+        if not lost:
+            assert made.work()
+            continue
+        dead = made.worker("dead-worker")
+        lease = dead.claim("dead-worker")  # ... and the worker dies computing it
+        assert lease is not None and lease.attempts == 1
+        assert made.worker("w2").claim("w2") is None  # leased: nobody else takes it
+        made.clock.advance(COMPUTE_LEASE + 1)
+        assert "the lease of dead-worker expired on attempt 1" in made.suggest("x").reason
+        assert not dead.renew(lease)
+        redo = made.worker("w2").claim("w2")
+        assert redo is not None and redo.attempts == 2 and redo.inputs == lease.inputs
+        assert made.worker("w2").process(redo)
+        late = {"error": "a stale result"}
+        assert not dead.store(lease, late)  # fenced: stored nowhere
+    views = [made.view() for made in (undisturbed, study)]
+    assert views[1]["twin"] == views[0]["twin"] and views[1]["twin"]["identified"]
+    offered = [made.suggest("bench-a").trial for made in (undisturbed, study)]
+    assert offered[0] is not None and offered[1] is not None
+    assert offered[1].gains == offered[0].gains and offered[1].kind == "verification"
+    undisturbed.engine.dispose()
+
+
+def test_a_computation_whose_workers_keep_dying_is_given_up(db_url: str) -> None:
+    made = Bench(db_url, None)
+    worker = made.worker()
+    for attempt in range(1, 4):  # JobSettings' max_attempts: 3
+        lease = worker.claim(f"dying-{attempt}")
+        assert lease is not None and lease.attempts == attempt
+        made.clock.advance(COMPUTE_LEASE + 1)
+    assert worker.claim("w") is None
+    view = made.view()
+    assert view["status"] == "done" and view["compute"] is None
+    assert view["reason"].startswith("tuning the model failed: tuning the model was not finished")
+    assert "dying-3 expired on attempt 3 of 3" in view["reason"]
+    made.engine.dispose()

@@ -87,7 +87,7 @@ def test_migrations_ship_inside_the_package() -> None:
     location = Path(migrate.SCRIPT_LOCATION)
     assert location.parts[-2:] == ("drivetune", "migrations")
     assert (location / "env.py").is_file()
-    assert migrate.head_revision() == "0004_run_fronts"
+    assert migrate.head_revision() == "0005_bench_compute"
 
 
 def test_concurrent_upgrades_take_turns(empty_url: str) -> None:

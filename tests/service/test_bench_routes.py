@@ -17,6 +17,8 @@ from fastapi.testclient import TestClient
 
 from drivetune.engine.problem import Problem
 from drivetune.export import describe_controller, render
+from drivetune.jobs.bench_work import BenchWork
+from drivetune.jobs.db import make_engine
 from drivetune.jobs.settings import JobSettings
 from drivetune.service.api import create_app
 from drivetune.service.settings import ServiceSettings
@@ -45,23 +47,40 @@ def traces(n: int = 800, Ts: float = 5e-4) -> dict[str, list[float]]:
     return {"t": t.tolist(), "w1": [1.0] * n, "w2": [0.99] * n, "me": [0.5] * n}
 
 
+class BenchTestClient(TestClient):
+    """The app's client beside a worker's side of its bench studies (their model tuning)."""
+
+    work: BenchWork
+
+
 @pytest.fixture
-def client(db_url: str, job_settings: JobSettings) -> Iterator[TestClient]:
+def client(db_url: str, job_settings: JobSettings) -> Iterator[BenchTestClient]:
     settings = ServiceSettings(api_token=WRITE_TOKEN)
     jobs = job_settings.model_copy(update={"bench_model_budget": 100})  # a quick model tuning
     app: FastAPI = create_app(db_url, job_settings=jobs, service_settings=settings)
-    with TestClient(app, raise_server_exceptions=False) as test_client:
+    engine = make_engine(db_url)
+    with BenchTestClient(app, raise_server_exceptions=False) as test_client:
+        test_client.work = BenchWork(engine, settings=jobs)
         yield test_client
+    engine.dispose()
 
 
 def create(client: TestClient, **changes: Any) -> dict[str, Any]:
+    """A study created over HTTP, its model then tuned as a worker tunes it."""
     response = client.post(
         API, json=creation(**changes), headers={"Authorization": f"Bearer {WRITE_TOKEN}"}
     )
     assert response.status_code == 201, response.text
     body = response.json()
     assert response.headers["location"] == f"{API}/{body['id']}"
-    return body
+    assert body["compute"]["task"] == "model" and "waiting for a worker" in body["reason"]
+    if isinstance(client, BenchTestClient):
+        lease = client.work.claim("test-worker")
+        assert lease is not None and lease.study_id == body["id"]
+        assert client.work.process(lease)
+    view = client.get(f"{API}/{body['id']}").json()  # with the model's optimum
+    assert view["compute"] is None and view["model"]["gains"] is not None
+    return {**view, "bench_token": body["bench_token"]}
 
 
 def bearer(token: str) -> dict[str, str]:

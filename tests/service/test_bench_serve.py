@@ -1,8 +1,9 @@
 """Bench studies against a real ``drivetune serve`` with ``drivetune testbench`` as the bench.
 
-SQLite and PostgreSQL. The simulated bench is mismatched against the model (T2 40 % higher, Tc
-25 % lower, 4096-pulse encoders); it has no noise, so two studies with the same seed on it
-record the same traces and must end with the same recommendation. Leases last 3 s.
+SQLite and PostgreSQL, with one worker (it tunes each study's model and calibrates its twin).
+The simulated bench is mismatched against the model (T2 40 % higher, Tc 25 % lower, 4096-pulse
+encoders); it has no noise, so two studies with the same seed on it record the same traces and
+must end with the same recommendation. Leases last 3 s.
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ import numpy as np
 import pytest
 
 from drivetune.service.process import ServeProcess, drivetune_command
+from drivetune.testbench import BenchDrive
+from drivetune.testbench.client import BenchClient
 
 pytestmark = pytest.mark.slow
 
@@ -37,7 +40,7 @@ def server(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[str]:
         args = ["--db", request.getfixturevalue("postgres_url")]
     serve = ServeProcess(
         tmp_path / "data",
-        workers=0,
+        workers=1,
         args=args,
         env={
             "DRIVETUNE_API_TOKEN": WRITE_TOKEN,
@@ -112,6 +115,66 @@ def read(url: str, study_id: int) -> dict[str, Any]:
     return body
 
 
+def offered(url: str, study: dict[str, Any], client_id: str) -> dict[str, Any]:
+    """The trial the study offers ``client_id`` once no computation holds it up (a worker tunes
+    the model after the creation and calibrates the twin after the identification)."""
+    auth = {"Authorization": f"Bearer {study['bench_token']}"}
+    deadline = time.monotonic() + 120
+    while True:
+        answer: dict[str, Any] = httpx.post(
+            f"{url}{API}/{study['id']}/suggest", json={"client_id": client_id}, headers=auth
+        ).json()
+        if answer["trial"] is not None:
+            return answer
+        assert time.monotonic() < deadline and not answer["done"], answer
+        time.sleep(0.2)
+
+
+def timed(call: Any) -> tuple[Any, float]:
+    started = time.monotonic()
+    return call(), time.monotonic() - started
+
+
+def test_the_calibration_runs_in_a_worker_and_blocks_no_request(
+    server: str, bench_file: Path
+) -> None:
+    """The identification's result is stored at once; while a worker fits and tunes the twin,
+    another client's suggest says so and the study reads, neither waiting for it."""
+    study = create(server)
+    drive = BenchDrive.from_dict(BENCH)
+    token = study["bench_token"]
+    with (
+        BenchClient(server, study["id"], token, drive, client_id="bench-pc") as client,
+        BenchClient(server, study["id"], token, drive, client_id="other-pc") as other,
+    ):
+        trial = offered(server, study, "bench-pc")["trial"]
+        assert trial["kind"] == "identification"
+        recording = client.run_trial(trial)
+        started = time.monotonic()
+        view, result_seconds = timed(lambda: client.report(int(trial["id"]), recording))
+        assert view["status"] == "measured"
+        latencies, reasons = [], []
+        while True:
+            answer, seconds = timed(other.suggest)
+            latencies.append(seconds)
+            if answer["trial"] is not None:
+                break
+            assert not answer["done"]
+            reasons.append(answer["reason"])
+            state, seconds = timed(lambda: read(server, study["id"]))
+            latencies.append(seconds)
+            assert state["reason"] == answer["reason"] or "calibrating" in state["reason"]
+            assert time.monotonic() - started < 300, "the calibration never finished"
+            time.sleep(0.1)
+        calibrating = time.monotonic() - started
+    # the result and every request meanwhile answered in a fraction of the calibration's time
+    slowest = max(result_seconds, *latencies)
+    assert slowest < calibrating / 4, (result_seconds, max(latencies), calibrating)
+    assert answer["trial"]["kind"] == "verification"
+    assert reasons and all(r.startswith("calibrating the twin from trial 1") for r in reasons)
+    assert read(server, study["id"])["twin"]["identified"]
+
+
 def test_the_loop_recommends_and_a_client_lost_mid_lease_changes_nothing(
     server: str, bench_file: Path
 ) -> None:
@@ -140,9 +203,7 @@ def test_the_loop_recommends_and_a_client_lost_mid_lease_changes_nothing(
     # a bench PC that leased the first trial and died: nothing to run until the lease expires
     disturbed = create(server)
     auth = {"Authorization": f"Bearer {disturbed['bench_token']}"}
-    lost = httpx.post(
-        f"{server}{API}/{disturbed['id']}/suggest", json={"client_id": "crashed-pc"}, headers=auth
-    ).json()["trial"]
+    lost = offered(server, disturbed, "crashed-pc")["trial"]
     assert lost["kind"] == "identification"
     started = time.monotonic()
     output = run_testbench(server, disturbed, bench_file, "bench-pc")
@@ -205,19 +266,17 @@ def test_tokens_malformed_duplicate_and_late_results(server: str) -> None:
         f"{server}/api/v1/studies", json={}, headers=auth, timeout=30
     )  # the bench token is no write token
     assert refused.status_code == 401
-    trial = httpx.post(f"{base}/suggest", json={"client_id": "a"}, headers=auth).json()["trial"]
+    trial = offered(server, study, "a")["trial"]
     result = f"{base}/trials/{trial['id']}/result"
     bad = {**_flat_traces(), "w2": [1.0] * 10}
     assert httpx.post(result, json={"client_id": "a", **bad}, headers=auth).status_code == 422
-    # the identification's result: the twin is fitted (to flat traces) and tuned in the request
+    # the identification's result: stored at once; a worker fits the twin to flat traces
     flat = {"client_id": "a", **_flat_traces()}
     stored = httpx.post(result, json=flat, headers=auth, timeout=120)
     assert stored.status_code == 200
     duplicate = httpx.post(result, json=flat, headers=auth, timeout=120)
     assert duplicate.status_code == 200 and duplicate.json() == stored.json()
-    following = httpx.post(
-        f"{base}/suggest", json={"client_id": "a"}, headers=auth, timeout=120
-    ).json()
+    following = offered(server, study, "a")
     time.sleep(LEASE_SECONDS + 0.5)
     late = httpx.post(
         f"{base}/trials/{following['trial']['id']}/result",

@@ -45,7 +45,7 @@ def finished(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, di
     data_dir = tmp_path_factory.mktemp("serve")
     process = ServeProcess(
         data_dir,
-        workers=0,
+        workers=1,
         env={"DRIVETUNE_API_TOKEN": WRITE_TOKEN, "DRIVETUNE_BENCH_MODEL_BUDGET": "300"},
     )
     url = process.start()

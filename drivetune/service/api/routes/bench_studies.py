@@ -81,27 +81,28 @@ def _json(body: Any, status_code: int = 200, headers: dict[str, str] | None = No
 async def create_bench_study(
     body: BenchStudyCreate, request: Request, settings: JobSettingsDep, _auth: WriteAccess
 ) -> Response:
-    """Tune the model, store the study, answer its id and bench token (shown once)."""
-    checked, policy_state = await anyio.to_thread.run_sync(_prepare, body, settings)
-    return await in_write_session(request, _create, checked, policy_state)
+    """Check and store the study (its model's tuning left to a worker), answer its id and
+    bench token (shown once)."""
+    checked = await anyio.to_thread.run_sync(_check, body, settings)
+    return await in_write_session(request, _create, checked, settings.bench_model_budget)
 
 
-def _prepare(
-    body: BenchStudyCreate, settings: JobSettings
-) -> tuple[BenchStudyRequest, dict[str, Any]]:
-    """Check the request and tune the model: the slow part, outside any transaction."""
+def _check(body: BenchStudyCreate, settings: JobSettings) -> BenchStudyRequest:
+    """Check the request (it loads the engine: in a thread)."""
     bench = _bench()
-    budget = settings.bench_model_budget
-    checked = bench.parse_request(
-        body.model_dump(), budget=budget, max_model_samples=settings.bench_max_model_samples
+    checked: BenchStudyRequest = bench.parse_request(
+        body.model_dump(),
+        budget=settings.bench_model_budget,
+        max_model_samples=settings.bench_max_model_samples,
     )
-    return checked, bench.initial_state(checked.problem, checked.seed, budget)
+    return checked
 
 
-def _create(session: Session, checked: BenchStudyRequest, policy_state: dict[str, Any]) -> Response:
+def _create(session: Session, checked: BenchStudyRequest, budget: int) -> Response:
     bench = _bench()
-    study, token = bench.create_bench_study(session, checked, policy_state, now=utcnow())
-    view = bench.study_view(study)
+    now = utcnow()
+    study, token = bench.create_bench_study(session, checked, now=now, budget=budget)
+    view = bench.study_view(study, now=now)
     return _json(
         {**view, "bench_token": token},
         201,
@@ -118,7 +119,8 @@ async def read_bench_study(study_id: BenchStudyId, request: Request) -> Response
 def _read(connection: Connection, study_id: int) -> Response:
     bench = _bench()
     with Session(bind=connection) as session:
-        return _json(bench.study_view(bench.get_bench_study(session, study_id)))
+        study = bench.get_bench_study(session, study_id)
+        return _json(bench.study_view(study, now=utcnow()))
 
 
 @router.get(
