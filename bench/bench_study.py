@@ -26,12 +26,25 @@ study: experiments used, refused by the gate, measured unsafe (the service's jud
 traces), and experiments whose *true* peaks (which the simulator knows) exceed the limits.
 
     .venv/bin/python bench/bench_study.py [--benches A B C] [--seeds 0 1 2] [--structure 1]
-        [--methods "bench study" cmaes tpe]
+        [--methods "bench study" cmaes tpe] [--optima bench/results/bench_study_optima.json]
+
+Seeds as separate processes, one after another (each appends its lines; the bench's optimum is
+computed once and kept in ``--optima``, keyed by bench, structure and budget, so a later
+process reuses it; ``bench/bench_study_table.py`` merges every seed of every run)::
+
+    for seed in 0 1 2; do
+        .venv/bin/python bench/bench_study.py --benches A --seeds $seed >> out.txt
+    done
+
+Each bench-study line ends with where its time went (``time: simulator …, model tuning …,
+calibration …, policy …``): the test-bench simulator's experiments, the model's ``auto``
+tuning, the calibration (fit and twin tuning) and the policy's gate predictions.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import statistics
 import sys
@@ -108,6 +121,7 @@ class Bench:
     problem: Problem
     rng: np.random.Generator
     peaks: list[tuple[float, float]] = field(default_factory=list)
+    simulator_seconds: float = 0.0
 
     def truth(self) -> Problem:
         d = self.drive
@@ -130,9 +144,11 @@ class Bench:
         )
         controller = load_controller(next(iter(source.values())))
         drive = self.drive if noise else _noise_free(self.drive)
+        started = time.perf_counter()
         recording = run_experiment(
             drive, controller, Experiment.from_dict(dict(experiment)), rng=self.rng
         )
+        self.simulator_seconds += time.perf_counter() - started
         traces = parse_traces(recording.traces(), experiment)
         measured = measure(
             traces,
@@ -173,7 +189,10 @@ def _true_violations(bench: Bench) -> int:
 
 def bench_study(bench: Bench, seed: int, budget: int, max_experiments: int) -> Outcome:
     problem = bench.problem
+    bench.simulator_seconds = 0.0
+    clock = time.perf_counter()
     tuned = initial_state(problem, seed, budget)
+    seconds = {"model tuning": time.perf_counter() - clock, "calibration": 0.0, "policy": 0.0}
     trials: list[TrialState] = []
     calibration: dict[str, Any] | None = None
     traces: list[Any] = []
@@ -184,10 +203,14 @@ def bench_study(bench: Bench, seed: int, budget: int, max_experiments: int) -> O
             tuple(trials), calibration,
         )  # fmt: skip
         if needs_calibration(state):
+            clock = time.perf_counter()
             calibration = calibrate(problem, EXPERIMENT, LIMITS, traces, seed=seed, budget=budget)
             twin = calibrated_twin(problem, EXPERIMENT, calibration)
+            seconds["calibration"] += time.perf_counter() - clock
             continue
+        clock = time.perf_counter()
         decision = decide(state, twin)
+        seconds["policy"] += time.perf_counter() - clock
         for proposal in decision.proposals:
             if proposal.refusal is not None:
                 trials.append(TrialState(proposal.kind, "refused", proposal.gains))
@@ -207,13 +230,21 @@ def bench_study(bench: Bench, seed: int, budget: int, max_experiments: int) -> O
     best = decision.recommendation
     used = sum(1 for t in trials if t.status != "refused")
     note = "" if calibration is None else _identified(calibration, bench.drive)
+    verification = next((t for t in trials if t.kind == "verification"), None)
+    if verification is not None and verification.J is not None and verification.predicted_J:
+        note += (
+            f"; verification measured J {verification.J:.6g}, predicted "
+            f"{verification.predicted_J:.6g} ({verification.J / verification.predicted_J - 1:+.2%})"
+        )
+    spent = {"simulator": bench.simulator_seconds, **seconds}
     return Outcome(
         None if best is None else dict(best["gains"]),
         used,
         len(trials) - used,
         sum(1 for t in trials if t.status == "unsafe"),
         _true_violations(bench),
-        f"{note}; {decision.reason}",
+        f"{note}; {decision.reason}; time: "
+        + ", ".join(f"{name} {value:.0f} s" for name, value in spent.items()),
     )
 
 
@@ -329,6 +360,23 @@ def bench_optimum(bench: Bench, truth: Problem, budget: int) -> tuple[dict[str, 
     return gains, float(result.fun)
 
 
+def cached_optimum(
+    path: Path | None, key: str, compute: Callable[[], tuple[dict[str, float], float]]
+) -> tuple[dict[str, float], float]:
+    """The bench's optimum from ``path`` (a JSON file of optima by ``key``), else computed and
+    added to it: it is deterministic (``auto`` from a fixed seed), so a later process reuses it."""
+    stored: dict[str, Any] = {}
+    if path is not None and path.exists():
+        stored = json.loads(path.read_text(encoding="utf-8"))
+    if key in stored:
+        return dict(stored[key]["gains"]), float(stored[key]["J"])
+    gains, J = compute()
+    if path is not None:
+        stored[key] = {"gains": gains, "J": J}
+        path.write_text(json.dumps(stored, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+    return gains, J
+
+
 def true_J(truth: Problem, gains: Mapping[str, float]) -> float:
     x = np.array([[gains[name] for name in truth.gain_names]])
     return float(truth.evaluate(x).J[0])
@@ -343,6 +391,9 @@ def main() -> None:
     parser.add_argument("--budget", type=int, default=3000, help="model and twin tuning")
     parser.add_argument("--optimum-budget", type=int, default=15000)
     parser.add_argument("--methods", nargs="+", default=list(METHODS), choices=list(METHODS))
+    parser.add_argument(
+        "--optima", type=Path, default=None, help="a JSON file that keeps the benches' optima"
+    )
     args = parser.parse_args()
     print(
         f"experiment {EXPERIMENT}, limits {LIMITS.to_dict()}, structure {args.structure}, "
@@ -358,7 +409,12 @@ def main() -> None:
         bench = Bench(name, drive, problem, np.random.default_rng(0))
         truth = bench.truth()
         started = time.perf_counter()
-        optimum, optimum_J = bench_optimum(bench, truth, args.optimum_budget)
+        key = f"{name} structure {args.structure} budget {args.optimum_budget} {drive.to_dict()}"
+        optimum, optimum_J = cached_optimum(
+            args.optima,
+            key,
+            lambda bench=bench, truth=truth: bench_optimum(bench, truth, args.optimum_budget),
+        )
         simulated = bench.run(optimum, EXPERIMENT, drive.Tc, noise=False)["J"]
         noisy = statistics.median(
             bench.run(optimum, EXPERIMENT, drive.Tc, noise=True)["J"] for _ in range(3)
@@ -366,7 +422,8 @@ def main() -> None:
         bench.peaks.clear()
         noise_free = true_J(replace(truth, scenario=_noise_off(truth.scenario)), optimum)
         print(
-            f"\nbench {name} ({description}, noise σ {drive.noise_sigma}): {drive.to_dict()}\n"
+            f"\nbench {name} ({description}, noise σ {drive.noise_sigma}; structure "
+            f"{args.structure}): {drive.to_dict()}\n"
             f"  optimum {_gains(optimum)}: true J {optimum_J:.6f} (engine, noise draw "
             f"{TRUE_NOISE_SEED}); simulator median of 3 noisy draws {noisy:.6f}; noise-free: "
             f"engine {noise_free:.6f}, simulator {simulated:.6f} "

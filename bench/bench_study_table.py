@@ -3,10 +3,10 @@
 ``bench/bench_study.py`` runs print one line per study (``  <method> seed N: … true J +x.xx %
 vs the optimum; experiments N, refused N, measured unsafe N, true peaks over the limits N; …``)
 under a ``bench X (…)`` line; several runs (more seeds of one method) are concatenated into the
-results file. This reads them all and prints one row per bench and method: the seeds, the median
-and worst true J relative to the bench's optimum, the experiments, the gate's refusals, the
-measured unsafe trials and the experiments whose true peaks exceeded the limits. It measures
-nothing itself.
+results file. This reads them all and prints one row per bench, structure and method: the
+seeds, the median and worst true J relative to the bench's optimum, the experiments, the gate's
+refusals, the measured unsafe trials and the experiments whose true peaks exceeded the limits.
+It measures nothing itself.
 
     .venv/bin/python bench/bench_study_table.py [bench/results/bench_study.txt]
 """
@@ -23,7 +23,7 @@ _HERE = Path(__file__).resolve().parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 sys.path.insert(0, str(_HERE.parent))
 
-BENCH = re.compile(r"^bench (\w+) \((.*?), noise")
+BENCH = re.compile(r"^bench (\w+) \((.*?), noise σ [^;)]*(?:; structure (\d+))?\)")
 STUDY = re.compile(
     r"^  (bench study|cmaes|tpe) seed (\d+): .* true J ([+-]\d+\.\d+)% vs the optimum; "
     r"experiments (\d+), refused (\d+), measured unsafe (\d+), true peaks over the limits (\d+)"
@@ -32,32 +32,43 @@ STUDY = re.compile(
 
 def main() -> None:
     path = Path(sys.argv[1] if len(sys.argv) > 1 else _HERE / "results" / "bench_study.txt")
-    rows: dict[tuple[str, str], dict[int, tuple[float, int, int, int, int]]] = defaultdict(dict)
+    rows: dict[tuple[str, str, str], dict[int, tuple[float, int, int, int, int]]] = defaultdict(
+        dict
+    )
     names: dict[str, str] = {}
-    bench = ""
+    bench, structure = "", "1"
     for line in path.read_text(encoding="utf-8").splitlines():
         if found := BENCH.match(line):
-            bench = found.group(1)
+            bench, structure = found.group(1), found.group(3) or "1"  # older runs: S1
             names[bench] = found.group(2)
         elif found := STUDY.match(line):
             method, seed = found.group(1), int(found.group(2))
             gap, *counts = (float(found.group(3)), *map(int, found.groups()[3:]))
-            rows[(bench, method)][seed] = (gap, *counts)  # type: ignore[assignment]
+            rows[(bench, structure, method)][seed] = (gap, *counts)  # type: ignore[assignment]
     print(f"from {path.name}")
     print(
-        "| bench | method | seeds | true J vs the bench's optimum: median (worst) | "
+        "| bench | structure | method | seeds | true J vs the bench's optimum: median (worst) | "
         "experiments (median) | refused by the gate | measured unsafe | true peaks over the "
-        "limits |\n|---|---|---|---|---|---|---|---|"
+        "limits |\n|---|---|---|---|---|---|---|---|---|"
     )
-    for (bench, method), seeds in rows.items():
+    for (bench, structure, method), seeds in sorted(rows.items(), key=_order):
         gaps = [v[0] for v in seeds.values()]
         total = [sum(v[i] for v in seeds.values()) for i in (2, 3, 4)]
         print(
-            f"| {bench}: {names[bench]} | {method} | {len(seeds)} ({min(seeds)}–{max(seeds)}) | "
+            f"| {bench}: {names[bench]} | {structure} | {method} | "
+            f"{len(seeds)} ({min(seeds)}–{max(seeds)}) | "
             f"{statistics.median(gaps):+.2f} % ({max(gaps):+.2f} %) | "
             f"{statistics.median(v[1] for v in seeds.values()):g} | {total[0]} | {total[1]} | "
             f"{total[2]} |"
         )
+
+
+def _order(item: tuple[tuple[str, str, str], object]) -> tuple[str, str, int]:
+    bench, structure, method = item[0]
+    return structure, bench, METHODS.index(method)
+
+
+METHODS = ("bench study", "cmaes", "tpe")
 
 
 if __name__ == "__main__":

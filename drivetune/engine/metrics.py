@@ -103,3 +103,43 @@ def bench_objective(
         + w.torsion * np.mean(np.abs(omega_motor - omega_load))
         + w.effort_nominal * np.mean(np.abs(torque_motor - load))
     )
+
+
+def expected_abs_with_noise(x: np.ndarray, sigma: float) -> np.ndarray:
+    """``E|x + n|`` for ``n ~ N(0, σ²)``: ``x·erf(x/(σ√2)) + σ·√(2/π)·exp(−x²/(2σ²))`` (the
+    mean of a folded normal); ``|x|`` for σ = 0."""
+    if sigma <= 0.0:
+        magnitude: np.ndarray = np.abs(x)
+        return magnitude
+    from scipy.special import erf  # loaded on first use
+
+    z = x / (sigma * np.sqrt(2.0))
+    expected: np.ndarray = x * erf(z) + sigma * np.sqrt(2.0 / np.pi) * np.exp(-(z**2))
+    return expected
+
+
+def expected_measured_bench_objective(
+    wref: np.ndarray,
+    omega_motor: np.ndarray,
+    omega_load: np.ndarray,
+    torque_motor: np.ndarray,
+    load: np.ndarray,
+    noise_sigma: float,
+    weights: ObjectiveWeights | None = None,
+) -> float:
+    """The expectation of :func:`bench_objective` of traces whose speeds are *measured* with
+    independent Gaussian noise of σ = ``noise_sigma`` on ω1 and on ω2, given the true speeds.
+
+    A bench records noisy speeds, so its J carries the noise's ``E|x + n| > |x|`` in both speed
+    terms: ``ωr − ω2 − n2`` (σ) and ``ω1 − ω2 + n1 − n2`` (σ√2). A twin's noise-free states
+    scored with :func:`bench_objective` sit below every measurement by that bias (1–3 % at
+    σ = 0.002); this is the like-for-like prediction. The effort term is the controller's own
+    output, the same on both sides.
+    """
+    w = weights or ObjectiveWeights()
+    return float(
+        w.tracking * np.mean(expected_abs_with_noise(wref - omega_load, noise_sigma))
+        + w.torsion
+        * np.mean(expected_abs_with_noise(omega_motor - omega_load, noise_sigma * np.sqrt(2.0)))
+        + w.effort_nominal * np.mean(np.abs(torque_motor - load))
+    )

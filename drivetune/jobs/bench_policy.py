@@ -16,7 +16,11 @@ The policy of issue 20:
    (:class:`~drivetune.jobs.bench_twin.IdentifiedTwin`: worst case over the ±2σ corners).
 3. **Verify.** The twin's optimum is the second trial (``verification``), on the study's step.
 4. **Refine** — unless the verification's measured J agrees with its prediction within
-   :data:`AGREEMENT` (the stop rule: the twin is right where it matters). A small-step CMA-ES
+   :data:`AGREEMENT` (the first stop rule: the twin is right where it matters). The prediction
+   is like for like with the measurement: the twin's expected J of *recorded* traces, whose
+   speeds carry the identified measurement noise
+   (:func:`drivetune.engine.metrics.expected_measured_bench_objective`), not J of its
+   noise-free states, which sat 1–3 % below every measurement and never agreed. A small-step CMA-ES
    (the ``cmaes`` package's ask/tell, in the problem's box normalised to ``[0, 1]^d``, step
    :data:`REFINE_SIGMA`, population :data:`REFINE_POPULATION`) starts at the better measured of
    the verification (or, if the gate refused it, the model's optimum) and is told the
@@ -24,9 +28,12 @@ The policy of issue 20:
    refused one is stored with its reason and told :data:`AVOID` without using an experiment, as
    is a trial whose measured peaks violated the limits (``unsafe``) or that was abandoned, so
    the search moves away from them.
-5. **Stop** when the twin agrees (4), when ``max_experiments`` trials have been sent and all
-   have ended, when the gate has refused :data:`MAX_REFUSALS` candidates, or when CMA-ES
-   converges.
+5. **Stop** when the twin agrees (4); when a whole refinement generation
+   (:data:`REFINE_POPULATION` candidates) lowered the best measured J by less than
+   :data:`IMPROVEMENT` of it (the second stop rule: refinement stopped paying — a gain below
+   the measurement's own scatter is not worth another generation of experiments); when
+   ``max_experiments`` trials have been sent and all have ended; when the gate has refused
+   :data:`MAX_REFUSALS` candidates; or when CMA-ES converges.
 6. **Recommend** the gains with the best measured J among the safe measured trials of the
    study's experiment (the identification's J is of another reference and does not compete).
 
@@ -66,6 +73,9 @@ AGREEMENT = 0.002
 """The stop rule: a verified twin optimum whose measured J is within this fraction of its
 predicted J ends the study (the twin is right where it matters); otherwise the refinement
 runs until ``max_experiments``."""
+IMPROVEMENT = 0.001
+"""The second stop rule: a refinement generation that lowers the best measured J by less than
+this fraction of it ends the study (refinement stopped paying)."""
 AVOID = 1e3
 """The value told to CMA-ES for a refused, unsafe or abandoned candidate (worse than any J)."""
 PRBS_AMPLITUDE = 0.05
@@ -323,7 +333,9 @@ def _refine(
     history = trials[2:]
     position = 0
     proposals: list[Proposal] = []
+    generations = 0
     while True:
+        before = _best_J(trials[: 2 + position])
         generation = [strategy.ask() for _ in range(REFINE_POPULATION)]
         values: list[float | None] = []
         for u in generation:
@@ -354,5 +366,18 @@ def _refine(
                 recommendation=best,
             )
         strategy.tell(list(zip(generation, told, strict=True)))
+        generations += 1
+        after = _best_J(trials[: 2 + position])
+        if before is not None and after is not None and before - after < IMPROVEMENT * before:
+            return waiting(
+                f"refinement stopped paying: generation {generations} lowered the best measured "
+                f"J by {(before - after) / before:.3%} (< {IMPROVEMENT:.1%}), to {after:.6g}"
+            )
         if strategy.should_stop():
             return waiting("the refinement converged")
+
+
+def _best_J(trials: Sequence[TrialState]) -> float | None:
+    """The lowest measured J of the safe trials of the study's experiment, if any."""
+    best = recommendation(trials)
+    return None if best is None else float(best["J"])

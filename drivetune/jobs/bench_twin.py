@@ -22,7 +22,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from drivetune.engine.metrics import bench_objective
+from drivetune.engine.metrics import expected_measured_bench_objective
 from drivetune.engine.parameters import Scenario
 from drivetune.engine.problem import Problem
 from drivetune.engine.simulation import Response, simulate
@@ -167,14 +167,22 @@ def _simulated(
     scales: tuple[float, ...],
 ) -> tuple[float, float, float]:
     """J in the first lane and the peaks over all lanes of ``problem`` for one step
-    experiment."""
+    experiment.
+
+    J is predicted like for like with what the service measures: the bench objective of the
+    traces a bench would *record*, whose speeds carry the measurement noise (the problem's
+    ``noise_sigma``: the identified noise level for an identified twin), in expectation
+    (:func:`~drivetune.engine.metrics.expected_measured_bench_objective`). Scored on the twin's
+    noise-free states instead, every measurement sat 1–3 % above its prediction.
+    """
     response = _response(problem, gains, experiment, scales)
-    J = bench_objective(
+    J = expected_measured_bench_objective(
         response.wref,
         response.omega_motor[0],
         response.omega_load[0],
         response.torque_motor[0],
         response.load,
+        problem.scenario.noise_sigma,
         problem.weights,
     )
     return (

@@ -11,7 +11,8 @@ Per sample ``k`` (``t_k = k·Ts``), as a drive's speed-loop interrupt runs:
    the first) clamped to the inverter's limit, held until ``t_(k+1)``;
 4. the mechanics, the current-loop lag and the positions are integrated from ``t_k`` to
    ``t_(k+1)`` by ``solve_ivp`` (DOP853, rtol 1e-10, atol 1e-12), split at the load step's
-   instant when it falls inside the sample.
+   instant when it falls inside the sample; each interval's first step tried is the previous
+   one's step size (the error control then accepts or shrinks it).
 
 What a bench records is what its sensors and its controller give — the measured speeds and the
 torque reference — and those are :class:`Recording`'s traces. The true states, which a real
@@ -96,6 +97,7 @@ def run_experiment(
     commands = np.zeros(N)
     names = ("w1", "w2", "me", "tw1", "tw2", "tms", "tme", "tth1", "tth2")
     out = {name: np.zeros(N) for name in names}
+    step: float | None = None  # the integrator's step size, carried from sample to sample
 
     for k in range(N):
         t0 = k * Ts
@@ -128,7 +130,7 @@ def run_experiment(
             ("tth2", float(y[4])),
         ):
             out[name][k] = value
-        y = _advance(drive, experiment, y, t0, t0 + Ts, current_input)
+        y, step = _advance(drive, experiment, y, t0, t0 + Ts, current_input, step)
 
     truth = {
         "w1": out["tw1"],
@@ -142,9 +144,22 @@ def run_experiment(
 
 
 def _advance(
-    drive: BenchDrive, experiment: Experiment, y: np.ndarray, t0: float, t1: float, u: float
-) -> np.ndarray:
-    """Integrate the drive from ``t0`` to ``t1`` with the current loop's input ``u`` held."""
+    drive: BenchDrive,
+    experiment: Experiment,
+    y: np.ndarray,
+    t0: float,
+    t1: float,
+    u: float,
+    step: float | None,
+) -> tuple[np.ndarray, float | None]:
+    """Integrate the drive from ``t0`` to ``t1`` with the current loop's input ``u`` held;
+    return the state at ``t1`` and the integrator's largest step in the interval.
+
+    ``step`` (the previous interval's) is the first step tried: the error control accepts or
+    shrinks it as usual, so the tolerances are those of a fresh start, but the integrator does
+    not have to find its step size again at every sample (solve_ivp's initial-step heuristic
+    and the rejected steps after it were a third of the simulator's time).
+    """
     pieces = [t0, t1]
     if t0 < experiment.load_time < t1:
         pieces.insert(1, experiment.load_time)
@@ -158,12 +173,17 @@ def _advance(
             rtol=RTOL,
             atol=ATOL,
             args=(drive, u, load),
+            first_step=None if step is None else min(step, end - start),
         )
         if not solution.success:
             raise TestbenchError(f"bench: the integration failed at t = {start:g}: "
                                  f"{solution.message}")  # fmt: skip
         y = solution.y[:, -1]
-    return y
+        if solution.t.size > 2:  # the last step ends on the boundary: not a free choice
+            step = float(np.max(np.diff(solution.t[:-1])))
+        elif step is None:
+            step = float(solution.t[-1] - solution.t[0])
+    return y, step
 
 
 def _rates(_t: float, y: np.ndarray, drive: BenchDrive, u: float, load: float) -> Any:
