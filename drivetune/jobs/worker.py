@@ -27,11 +27,10 @@ import uuid
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from sqlalchemy.exc import SQLAlchemyError
 
-from drivetune.jobs.bench_work import BenchWork
 from drivetune.jobs.connectivity import DatabaseLink, describe_error, is_outage
 from drivetune.jobs.db import make_engine
 from drivetune.jobs.errors import InvalidJobArgument, RunStopped
@@ -40,6 +39,9 @@ from drivetune.jobs.queue import JobQueue, Lease, ProgressUpdate
 from drivetune.jobs.runner import Executor, ProgressLike, execute_run, warm_up
 from drivetune.jobs.settings import JobSettings, get_settings
 from drivetune.jobs.signals import install_signal_handlers, restore_signal_handlers
+
+if TYPE_CHECKING:
+    from drivetune.jobs.bench_work import BenchWork
 
 log = logging.getLogger(__name__)
 
@@ -224,6 +226,8 @@ class Worker:
     ) -> None:
         self.queue = queue
         if bench is None and study_ids is None:
+            from drivetune.jobs.bench_work import BenchWork  # loads the engine: in a worker
+
             bench = BenchWork(queue.engine, settings=queue.settings, clock=queue.clock)
         self.bench = bench
         self.owner = owner or default_owner()
