@@ -372,8 +372,11 @@ def cached_optimum(
         return dict(stored[key]["gains"]), float(stored[key]["J"])
     gains, J = compute()
     if path is not None:
+        stored = json.loads(path.read_text(encoding="utf-8")) if path.exists() else {}
         stored[key] = {"gains": gains, "J": J}
-        path.write_text(json.dumps(stored, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+        partial = path.with_suffix(f".{os.getpid()}.tmp")  # processes may share the file
+        partial.write_text(json.dumps(stored, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+        os.replace(partial, path)
     return gains, J
 
 

@@ -8,7 +8,7 @@ seeds, the median and worst true J relative to the bench's optimum, the experime
 refusals, the measured unsafe trials and the experiments whose true peaks exceeded the limits.
 It measures nothing itself.
 
-    .venv/bin/python bench/bench_study_table.py [bench/results/bench_study.txt]
+    .venv/bin/python bench/bench_study_table.py [bench/results/bench_study*.txt ...]
 """
 
 from __future__ import annotations
@@ -31,13 +31,14 @@ STUDY = re.compile(
 
 
 def main() -> None:
-    path = Path(sys.argv[1] if len(sys.argv) > 1 else _HERE / "results" / "bench_study.txt")
+    paths = [Path(p) for p in sys.argv[1:]] or [_HERE / "results" / "bench_study.txt"]
     rows: dict[tuple[str, str, str], dict[int, tuple[float, int, int, int, int]]] = defaultdict(
         dict
     )
     names: dict[str, str] = {}
     bench, structure = "", "1"
-    for line in path.read_text(encoding="utf-8").splitlines():
+    lines = [line for path in paths for line in path.read_text(encoding="utf-8").splitlines()]
+    for line in lines:
         if found := BENCH.match(line):
             bench, structure = found.group(1), found.group(3) or "1"  # older runs: S1
             names[bench] = found.group(2)
@@ -45,7 +46,7 @@ def main() -> None:
             method, seed = found.group(1), int(found.group(2))
             gap, *counts = (float(found.group(3)), *map(int, found.groups()[3:]))
             rows[(bench, structure, method)][seed] = (gap, *counts)  # type: ignore[assignment]
-    print(f"from {path.name}")
+    print(f"from {', '.join(path.name for path in paths)}")
     print(
         "| bench | structure | method | seeds | true J vs the bench's optimum: median (worst) | "
         "experiments (median) | refused by the gate | measured unsafe | true peaks over the "
