@@ -20,8 +20,10 @@ its hypervolume is at least ``(1 − t)`` times the largest seen).
 from __future__ import annotations
 
 import math
+import os
 import platform
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any, cast
 
 import numpy as np
@@ -205,7 +207,32 @@ def environment() -> dict[str, str]:
         "numba": numba.__version__,
         "drivetune": getattr(drivetune, "__version__", "unknown"),
         "machine": platform.machine(),
+        "cpu": cpu_description(),
+        "cores": str(
+            len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+        ),
     }
+
+
+def cpu_description(cpuinfo: str | None = None) -> str:
+    """The processor a timing was taken on: its model name, vendor, family and model as
+    ``/proc/cpuinfo`` gives them (the platform's name where there is no such file)."""
+    if cpuinfo is None:
+        try:
+            cpuinfo = Path("/proc/cpuinfo").read_text(encoding="utf-8")
+        except OSError:
+            return platform.processor() or platform.machine()
+    fields: dict[str, str] = {}
+    for line in cpuinfo.splitlines():
+        if not line.strip():
+            break  # the first processor is enough
+        key, _, value = line.partition(":")
+        fields[key.strip()] = value.strip()
+    name = fields.get("model name") or platform.processor() or platform.machine()
+    if "cpu family" not in fields:
+        return name
+    vendor = fields.get("vendor_id", "?")
+    return f"{name} ({vendor}, family {fields['cpu family']} model {fields.get('model', '?')})"
 
 
 def build_report(

@@ -94,6 +94,14 @@ def details(report: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _where(environment: dict[str, str]) -> str:
+    """The words ' on <processor>, N cores': where the seconds were measured (a report written
+    before the environment named the processor says nothing)."""
+    if "cpu" not in environment:
+        return ""
+    return f" on {environment['cpu']}, {environment['cores']} cores"
+
+
 def markdown(report: dict[str, Any]) -> str:
     """The whole report as Markdown; figures are linked by their file names."""
     config = report["config"]
@@ -106,7 +114,8 @@ def markdown(report: dict[str, Any]) -> str:
         "",
         f"{config['runs']} runs × {config['budget']} evaluations per study, seed "
         f"{config['seed']}; figure noise σ = {config['noise_sigma']:g} p.u.; computed in "
-        f"{report['seconds']:.0f} s (drivetune {report['environment']['drivetune']}).",
+        f"{report['seconds']:.0f} s{_where(report['environment'])} "
+        f"(drivetune {report['environment']['drivetune']}).",
         "",
         "Verdicts: " + ", ".join(f"{counts[k]} {k}" for k in counts) + ".",
         "",

@@ -15,6 +15,7 @@ from fastapi.testclient import TestClient
 
 from drivetune.cli import main
 from drivetune.jobs import migrate
+from drivetune.reports.repeatability.analysis import cpu_description
 from drivetune.reports.reproduction.claims import CLAIMS
 from drivetune.reports.reproduction.config import ReproductionConfig
 from drivetune.reports.reproduction.render import REPORT_JSON, REPORT_MD, write_outputs
@@ -101,6 +102,18 @@ def test_outputs_markdown_json_and_a_figure_for_every_row(
     assert "bench_simulated.png" in names
     bench_rows = [line for line in markdown.splitlines() if "Figs. 15-18" in line]
     assert bench_rows and all("simulated bench" in line for line in bench_rows)
+    environment = reduced.report["environment"]
+    seconds = f"computed in {reduced.report['seconds']:.0f} s on {environment['cpu']}, "
+    assert f"{seconds}{environment['cores']} cores" in markdown  # a timing names its machine
+
+
+def test_the_processor_is_described_from_cpuinfo() -> None:
+    cpuinfo = (
+        "processor\t: 0\nvendor_id\t: AuthenticAMD\ncpu family\t: 25\nmodel\t\t: 17\n"
+        "model name\t: AMD EPYC 9R14\n\nprocessor\t: 1\nmodel name\t: other\n"
+    )
+    assert cpu_description(cpuinfo) == "AMD EPYC 9R14 (AuthenticAMD, family 25 model 17)"
+    assert cpu_description("model name\t: Some ARM core\n") == "Some ARM core"
 
 
 def test_same_seed_same_report(reduced: Reproduction) -> None:
