@@ -1,12 +1,14 @@
 """The base of every error that names a bad input field (no dependencies: any layer imports it).
 
-:class:`FieldError` is a ``ValueError`` whose message starts with the field's path,
-``"<field>: <what is wrong>"``; the path is also :attr:`~FieldError.field` and the rest
-:attr:`~FieldError.detail`, so a caller that nests the input (the service puts a problem under
-``problem.``) relocates the field without editing the message.
+:class:`FieldError` is a ``ValueError`` built from its data, the field's path and what is wrong
+with it; its message is ``"<field>: <detail>"`` (the detail alone when no field applies). A caller
+that nests the input (the service puts a problem under ``problem.``) relocates the field with
+:meth:`~FieldError.located`, which returns a new error of the same class.
 """
 
 from __future__ import annotations
+
+from typing import Self
 
 __all__ = ["FieldError"]
 
@@ -16,14 +18,26 @@ class FieldError(ValueError):
 
     Parameters
     ----------
-    message
-        ``"<field>: <what is wrong>"``, or any sentence when ``field`` is given.
     field
-        The field's path; taken from the message's prefix when omitted (``""`` if it has none).
+        The field's dotted path (``"plant.T1"``, ``"optimizer.config.population"``); ``""`` when
+        the error is about the input as a whole.
+    detail
+        What is wrong with it, a sentence without the field.
     """
 
-    def __init__(self, message: str, *, field: str | None = None) -> None:
-        super().__init__(message)
-        prefix, sep, rest = message.partition(": ")
-        self.field: str = field if field is not None else (prefix if sep else "")
-        self.detail: str = rest if sep and prefix == self.field else message
+    def __init__(self, field: str, detail: str) -> None:
+        super().__init__(f"{field}: {detail}" if field else detail)
+        self.field: str = field
+        self.detail: str = detail
+
+    def __reduce__(self) -> tuple[type[Self], tuple[str, str]]:
+        # Rebuilt from the data (the default would pass the message as the only argument),
+        # so the error survives pickling across a process pool.
+        return type(self), (self.field, self.detail)
+
+    def located(self, prefix: str) -> Self:
+        """The same error, as a new one of its class, with its field under ``prefix``
+        (``"problem."``: ``plant.T1`` becomes ``problem.plant.T1``, no field ``problem``)."""
+        return type(self)(
+            f"{prefix}{self.field}" if self.field else prefix.rstrip("."), self.detail
+        )

@@ -30,12 +30,12 @@ def test_optimizer_errors_carry_the_field() -> None:
         get_optimizer("pso").config_class.parse({"population": 1})
     assert caught.value.field == "population"
     assert str(caught.value).startswith("population: ")
-    assert OptimizerError("config: bad", field="config").detail == "bad"
+    assert OptimizerError("config", "bad").detail == "bad"
 
 
 def test_jobs_errors_are_jobs_errors_and_the_builtin_callers_catch() -> None:
     assert issubclass(RunNotFound, JobsError) and issubclass(RunNotFound, LookupError)
-    error = InvalidJobArgument("owner must be 1 to 200 characters long", field="owner")
+    error = InvalidJobArgument("owner", "must be 1 to 200 characters long")
     assert isinstance(error, JobsError) and isinstance(error, FieldError)
     assert isinstance(error, ValueError) and error.field == "owner"
     assert issubclass(EngineError, FieldError) and issubclass(OptimizerError, FieldError)

@@ -36,13 +36,13 @@ from drivetune.jobs.runner import (
 )
 from drivetune.jobs.settings import get_settings
 from drivetune.jobs.signals import install_signal_handlers, restore_signal_handlers
-from drivetune.jobs.spec import StudySpec, parse_spec
+from drivetune.jobs.spec import parse_spec
+from drivetune.jobs.submission import Submission, validate_submission
 from drivetune.jobs.supervisor import run_workers
 from drivetune.jobs.worker import (
     Worker,
 )
 from drivetune.optimizers import REGISTRY, parse_config_overrides
-from drivetune.service.submission import validate_submission
 
 log = logging.getLogger(__name__)
 
@@ -145,8 +145,8 @@ def _cmd_migrate(args: argparse.Namespace) -> int:
     return 0
 
 
-def tune_spec(args: argparse.Namespace) -> StudySpec:
-    """Build and validate the study spec of ``drivetune tune`` from its arguments."""
+def tune_submission(args: argparse.Namespace) -> Submission:
+    """Build and validate the study of ``drivetune tune`` from its arguments."""
     structure, problem = structure_of(args)
     spec = parse_spec(
         {
@@ -165,12 +165,13 @@ def tune_spec(args: argparse.Namespace) -> StudySpec:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    spec = tune_spec(args)
+    submission = tune_submission(args)
+    spec = submission.spec
     with StudyProgressBar(spec) as bar:
         if args.db:
-            report = _tune_through_queue(spec, args.db, bar.callback_for)
+            report = _tune_through_queue(submission, args.db, bar.callback_for)
         else:
-            result = run_study_in_process(spec, progress=bar.update)
+            result = run_study_in_process(spec, progress=bar.update, info=submission.info)
             report = {
                 "runs": [
                     {
@@ -193,13 +194,13 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 
 def _tune_through_queue(
-    spec: StudySpec, url: str, callback_for: Callable[[int], RunCallback]
+    submission: Submission, url: str, callback_for: Callable[[int], RunCallback]
 ) -> dict[str, Any]:
     migrate.upgrade(url)
     engine = make_engine(url)
     try:
         queue = JobQueue(engine)
-        study_id = queue.enqueue(spec).study_id
+        study_id = queue.enqueue(submission.spec, info=submission.info).study_id
         log.info("study %d stored in %s", study_id, engine.url.render_as_string())
 
         def execute(spec_: Any, index: int, callback: RunCallback | None) -> Any:

@@ -3,7 +3,7 @@
 The file holds one JSON object, exactly what a study's ``problem`` is over HTTP (``structure``
 and any of ``plant``, ``observer``, ``scenario``, ``inertia``, ``weights``, ``bounds``,
 ``delay``, ``ideal_feedback``, ``error``, ``penalty``, ``divergence_limit``, ``tail_fraction``).
-It passes the API's checks (:mod:`drivetune.service.problem_input`, which ``drivetune.Problem``
+It passes the API's checks (:mod:`drivetune.jobs.problem_input`, which ``drivetune.Problem``
 uses too). Any refusal is a one-line :class:`~drivetune.cli.CliError` naming the file and the
 field.
 
@@ -39,7 +39,7 @@ def load_problem(path: str) -> dict[str, Any]:
     CliError
         Naming the file (unreadable, not JSON, not an object) or the offending field.
     """
-    from drivetune.service.problem_input import InvalidProblem, read_problem_file
+    from drivetune.jobs.problem_input import InvalidProblem, read_problem_file
 
     try:
         return read_problem_file(path)

@@ -25,7 +25,7 @@ MIN_BLOCK = 32
 def check_threads(threads: int) -> int:
     """Validate a thread count: a whole number ``>= 1``."""
     if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
-        raise EngineError(f"threads: must be a whole number >= 1, got {threads!r}")
+        raise EngineError("threads", f"must be a whole number >= 1, got {threads!r}")
     return threads
 
 
@@ -34,7 +34,7 @@ def check_block(block: int | None) -> int:
     if block is None:
         return DEFAULT_BLOCK
     if isinstance(block, bool) or not isinstance(block, int) or block < 1:
-        raise EngineError(f"block: must be a whole number >= 1, got {block!r}")
+        raise EngineError("block", f"must be a whole number >= 1, got {block!r}")
     return block
 
 

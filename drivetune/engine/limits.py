@@ -64,10 +64,10 @@ class Limits:
     def from_dict(cls, data: Any) -> Limits:
         """Validate ``problem.limits``; errors name the field (``limits.overshoot``)."""
         if not isinstance(data, dict) or not data:
-            raise EngineError(f"limits: must be a non-empty object of {list(LIMIT_KINDS)}")
+            raise EngineError("limits", f"must be a non-empty object of {list(LIMIT_KINDS)}")
         unknown = sorted(set(data) - set(LIMIT_KINDS))
         if unknown:
-            raise EngineError(f"limits.{unknown[0]}: unknown limit (known: {list(LIMIT_KINDS)})")
+            raise EngineError(f"limits.{unknown[0]}", f"unknown limit (known: {list(LIMIT_KINDS)})")
         bounds = []
         for name in LIMIT_KINDS:
             if name in data:
@@ -75,7 +75,7 @@ class Limits:
                 low, high = _RANGES[name]
                 if not low <= value <= high:
                     raise EngineError(
-                        f"limits.{name}: must lie in [{low:g}, {high:g}], got {data[name]!r}"
+                        f"limits.{name}", f"must lie in [{low:g}, {high:g}], got {data[name]!r}"
                     )
                 bounds.append((name, value))
         return cls(tuple(bounds))

@@ -60,16 +60,16 @@ def check_objectives(names: Any) -> tuple[str, ...]:
     if names is None or (isinstance(names, list | tuple) and len(names) == 0):
         return ()
     if not isinstance(names, list | tuple) or not all(isinstance(n, str) for n in names):
-        raise EngineError(f"objectives: must be a list of names of {list(OBJECTIVES)}")
+        raise EngineError("objectives", f"must be a list of names of {list(OBJECTIVES)}")
     unknown = [name for name in names if name not in OBJECTIVES]
     if unknown:
         raise EngineError(
-            f"objectives: unknown objective {unknown[0]!r} (known: {list(OBJECTIVES)})"
+            "objectives", f"unknown objective {unknown[0]!r} (known: {list(OBJECTIVES)})"
         )
     if len(set(names)) != len(names):
-        raise EngineError(f"objectives: each objective at most once, got {list(names)}")
+        raise EngineError("objectives", f"each objective at most once, got {list(names)}")
     if len(names) not in OBJECTIVE_COUNTS:
-        raise EngineError(f"objectives: name two or three objectives, got {len(names)}")
+        raise EngineError("objectives", f"name two or three objectives, got {len(names)}")
     return tuple(names)
 
 
@@ -86,13 +86,13 @@ def check_reference_point(
     """Validate ``problem.reference_point`` (``None``: the defaults, filled in)."""
     if not objectives:
         if value is not None:
-            raise EngineError("reference_point: only for a problem with objectives")
+            raise EngineError("reference_point", "only for a problem with objectives")
         return None
     if value is None:
         return tuple(default_reference(name, torque_limit) for name in objectives)
     if not isinstance(value, list | tuple) or len(value) != len(objectives):
         raise EngineError(
-            f"reference_point: one value per objective {list(objectives)}, got {value!r}"
+            "reference_point", f"one value per objective {list(objectives)}, got {value!r}"
         )
     return tuple(
         check_finite(f"reference_point.{name}", v)
@@ -139,7 +139,7 @@ def score_objectives(problem: Problem, X: np.ndarray, *, threads: int = 1) -> Ob
     """
     names = problem.objectives
     if not names:
-        raise EngineError("objectives: the problem names none")
+        raise EngineError("objectives", "the problem names none")
     measured = [name for name in _MEASURED if name in names]
     own = problem.limits.bounds if problem.limits is not None else ()
     merged = dict(own)

@@ -63,11 +63,11 @@ def observer_tradeoff(
     plant = plant or Plant()
     omegas = np.asarray(omegas, dtype=np.float64)
     if omegas.ndim != 1 or omegas.size == 0:
-        raise EngineError("omegas: need at least one observer bandwidth")
+        raise EngineError("omegas", "need at least one observer bandwidth")
     horizon = check_finite("horizon", horizon, positive=True)
     transient = check_finite("transient", transient, nonneg=True)
     if transient >= horizon:
-        raise EngineError("transient: must be shorter than the horizon")
+        raise EngineError("transient", "must be shorter than the horizon")
     N = sample_count(horizon, Ts)
     t = np.arange(N) * Ts
     zeros = np.zeros(N)

@@ -51,7 +51,7 @@ GAIN_LIMITS: dict[str, tuple[float, float]] = {
 def check_structure(structure: Any) -> int:
     """Return ``structure`` as an int, or raise naming the field if it is not 1, 2 or 3."""
     if isinstance(structure, bool) or not isinstance(structure, int) or structure not in GAIN_NAMES:
-        raise EngineError(f"structure: must be 1, 2 or 3, got {structure!r}")
+        raise EngineError("structure", f"must be 1, 2 or 3, got {structure!r}")
     return structure
 
 
@@ -97,17 +97,17 @@ def check_finite(name: str, value: Any, *, positive: bool = False, nonneg: bool 
     Only real numbers are accepted: ``True`` or ``"0.2"`` are refused, not converted.
     """
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise EngineError(f"{name}: must be a number, got {value!r}")
+        raise EngineError(name, f"must be a number, got {value!r}")
     try:
         number = float(value)
     except OverflowError:  # an int beyond the float range (e.g. 401 digits): not finite either
         number = math.inf
     if not math.isfinite(number):
-        raise EngineError(f"{name}: must be finite, got {value!r}")
+        raise EngineError(name, f"must be finite, got {value!r}")
     if positive and number <= 0.0:
-        raise EngineError(f"{name}: must be > 0, got {value!r}")
+        raise EngineError(name, f"must be > 0, got {value!r}")
     if nonneg and number < 0.0:
-        raise EngineError(f"{name}: must be >= 0, got {value!r}")
+        raise EngineError(name, f"must be >= 0, got {value!r}")
     return number
 
 
@@ -116,7 +116,7 @@ def check_range(name: str, value: Any) -> float:
     number = check_finite(name, value)
     low, high = FIELD_RANGES[name]
     if not low <= number <= high:
-        raise EngineError(f"{name}: must lie in [{low:g}, {high:g}], got {value!r}")
+        raise EngineError(name, f"must lie in [{low:g}, {high:g}], got {value!r}")
     return number
 
 
@@ -124,9 +124,9 @@ def check_integer_range(name: str, value: Any) -> int:
     """Return ``value`` as an int inside ``FIELD_RANGES[name]``; raise naming field and range."""
     low, high = FIELD_RANGES[name]
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise EngineError(f"{name}: must be an integer, got {value!r}")
+        raise EngineError(name, f"must be an integer, got {value!r}")
     if not low <= int(value) <= high:
-        raise EngineError(f"{name}: must be an integer in [{low:g}, {high:g}], got {value!r}")
+        raise EngineError(name, f"must be an integer in [{low:g}, {high:g}], got {value!r}")
     return int(value)
 
 
@@ -148,13 +148,13 @@ class _Validated:
     @classmethod
     def from_dict(cls, data: dict[str, Any] | None, *, where: str = "") -> Self:
         if data is not None and not isinstance(data, dict):
-            raise EngineError(f"{where or cls.__name__}: must be an object, got {data!r}")
+            raise EngineError(where or cls.__name__, f"must be an object, got {data!r}")
         data = dict(data or {})
         known = {f.name for f in fields(cls)}  # type: ignore[arg-type]
         unknown = sorted(set(data) - known)
         if unknown:
             prefix = f"{where}." if where else ""
-            raise EngineError(f"{prefix}{unknown[0]}: unknown field (known: {sorted(known)})")
+            raise EngineError(f"{prefix}{unknown[0]}", f"unknown field (known: {sorted(known)})")
         return cls(**data)
 
     def to_dict(self) -> dict[str, Any]:
@@ -245,7 +245,7 @@ class Observer(_Validated):
         _check_ranges(self, "observer", ("xi", "omega", "model_T1"))
         if self.discretisation not in ("zoh", "euler"):
             raise EngineError(
-                f"observer.discretisation: must be 'zoh' or 'euler', got {self.discretisation!r}"
+                "observer.discretisation", f"must be 'zoh' or 'euler', got {self.discretisation!r}"
             )
 
     def motor_time_constant(self, plant_T1: float) -> float:
@@ -306,7 +306,7 @@ class Scenario(_Validated):
             )
         if self.encoder_pulses and self.rated_speed == 0.0:
             raise EngineError(
-                "scenario.rated_speed: required (> 0 rad/s) with scenario.encoder_pulses"
+                "scenario.rated_speed", "required (> 0 rad/s) with scenario.encoder_pulses"
             )
         if (
             isinstance(self.noise_seed, bool)
@@ -314,14 +314,14 @@ class Scenario(_Validated):
             or not 0 <= self.noise_seed <= MAX_NOISE_SEED
         ):
             raise EngineError(
-                f"scenario.noise_seed: must be an integer in [0, 2**64 - 1], "
-                f"got {self.noise_seed!r}"
+                "scenario.noise_seed",
+                f"must be an integer in [0, 2**64 - 1], got {self.noise_seed!r}",
             )
         if self.Ts > self.horizon / 10:
-            raise EngineError(f"scenario.Ts: must be at most horizon/10, got {self.Ts!r}")
+            raise EngineError("scenario.Ts", f"must be at most horizon/10, got {self.Ts!r}")
         if self.steps > 2_000_000:
             raise EngineError(
-                f"scenario.horizon: too many samples ({self.steps}); at most 2,000,000"
+                "scenario.horizon", f"too many samples ({self.steps}); at most 2,000,000"
             )
 
     @property

@@ -145,12 +145,12 @@ class Problem:
         scales = check_scales(self.inertia, "inertia")
         if len(scales) != 2:
             raise EngineError(
-                f"inertia: needs exactly two scales (nominal, robust), got {self.inertia!r}"
+                "inertia", f"needs exactly two scales (nominal, robust), got {self.inertia!r}"
             )
         object.__setattr__(self, "inertia", scales)
         object.__setattr__(self, "bounds", _check_bounds(structure, self.bounds))
         if self.error not in ("abs", "squared"):
-            raise EngineError(f"error: must be 'abs' or 'squared', got {self.error!r}")
+            raise EngineError("error", f"must be 'abs' or 'squared', got {self.error!r}")
         object.__setattr__(self, "penalty", check_finite("penalty", self.penalty, positive=True))
         object.__setattr__(
             self,
@@ -159,26 +159,28 @@ class Problem:
         )
         tail = check_finite("tail_fraction", self.tail_fraction, nonneg=True)
         if tail >= 1.0:
-            raise EngineError(f"tail_fraction: must be below 1, got {self.tail_fraction!r}")
+            raise EngineError("tail_fraction", f"must be below 1, got {self.tail_fraction!r}")
         object.__setattr__(self, "tail_fraction", tail)
         LoopOptions(self.delay, self.ideal_feedback)  # validates both
         if self.ideal_feedback and self.bench_effects:
             raise EngineError(
-                "ideal_feedback: not available with the bench's imperfections (MODEL.md section "
-                "13: plant.Dc, b1, b2, c1, c2, Ti, scenario.encoder_pulses, delay_samples)"
+                "ideal_feedback",
+                "not available with the bench's imperfections (MODEL.md section "
+                "13: plant.Dc, b1, b2, c1, c2, Ti, scenario.encoder_pulses, delay_samples)",
             )
         if structure != 3:  # only Structure 3 has F(s): equal problems must hash equal
             object.__setattr__(self, "delay", "lag")
         if self.scenarios is not None and not isinstance(self.scenarios, ScenarioSet):
-            raise EngineError("scenarios: must be a ScenarioSet")
+            raise EngineError("scenarios", "must be a ScenarioSet")
         if self.limits is not None and not isinstance(self.limits, Limits):
-            raise EngineError("limits: must be a Limits")
+            raise EngineError("limits", "must be a Limits")
         if self.scenarios is not None:
             samples = self.scenarios.size * self.scenario.steps
             if samples > MAX_SET_SAMPLES:
                 raise EngineError(
-                    f"scenarios: {self.scenarios.size} scenarios × {self.scenario.steps} samples "
-                    f"= {samples:,} per candidate; at most {MAX_SET_SAMPLES:,}"
+                    "scenarios",
+                    f"{self.scenarios.size} scenarios × {self.scenario.steps} samples "
+                    f"= {samples:,} per candidate; at most {MAX_SET_SAMPLES:,}",
                 )
         if self.scenarios is not None and self.scenarios.aggregate == "paper":
             object.__setattr__(self, "inertia", tuple(self.scenarios.axes[0][1]))
@@ -193,8 +195,9 @@ class Problem:
             self.scenarios is None or self.scenarios.aggregate == "paper"
         ):
             raise EngineError(
-                "objectives: 'aggregate' is the score of a scenario set: the problem needs "
-                "scenarios with an aggregate of 'mean', 'worst' or 'cvar'"
+                "objectives",
+                "'aggregate' is the score of a scenario set: the problem needs "
+                "scenarios with an aggregate of 'mean', 'worst' or 'cvar'",
             )
         self._check_runnable()
         if (
@@ -203,8 +206,9 @@ class Problem:
             and any(name in _PLANT_AXES for name, _ in self.scenarios.axes)
         ):
             raise EngineError(
-                "scenarios: plant axes are not available with ideal_feedback (it feeds eq. (1)'s "
-                "true states at the problem's plant)"
+                "scenarios",
+                "plant axes are not available with ideal_feedback (it feeds eq. (1)'s "
+                "true states at the problem's plant)",
             )
 
     def _check_runnable(self) -> None:
@@ -217,8 +221,9 @@ class Problem:
         scenario = self.scenario
         if scenario.load_step_index >= scenario.steps:
             raise EngineError(
-                f"scenario.load_time: must lie inside the horizon [0, {scenario.horizon:g}), got "
-                f"{scenario.load_time!r}"
+                "scenario.load_time",
+                f"must lie inside the horizon [0, {scenario.horizon:g}), got "
+                f"{scenario.load_time!r}",
             )
         try:
             with np.errstate(all="ignore"):
@@ -228,18 +233,20 @@ class Problem:
             finite = False
         if not finite:
             raise EngineError(
-                "plant: the loop cannot be discretised at scenario.Ts = "
+                "plant",
+                "the loop cannot be discretised at scenario.Ts = "
                 f"{scenario.Ts!r} (plant {self.plant.to_dict()}, observer omega "
-                f"{self.observer.omega!r}): its matrices are not finite"
+                f"{self.observer.omega!r}): its matrices are not finite",
             )
         if self.delay == "transport":
             td_max = dict((name, hi) for name, _, hi in self.bounds)["td"]
             states = loop_states(3, td_max, scenario.Ts, "transport")
             if states > MAX_LOOP_STATES:
                 raise EngineError(
-                    f"bounds.td: a transport delay of up to {td_max:g} s at scenario.Ts = "
+                    "bounds.td",
+                    f"a transport delay of up to {td_max:g} s at scenario.Ts = "
                     f"{scenario.Ts:g} makes a loop of {states} states; the final evaluation's "
-                    f"stability analysis takes at most {MAX_LOOP_STATES} states"
+                    f"stability analysis takes at most {MAX_LOOP_STATES} states",
                 )
 
     # -- description -------------------------------------------------------------------------
@@ -301,12 +308,12 @@ class Problem:
     def from_dict(cls, data: dict[str, Any]) -> Problem:
         """Build from a JSON-style dict; only ``structure`` is required. Unknown keys raise."""
         if not isinstance(data, dict):
-            raise EngineError(f"problem: must be an object, got {type(data).__name__}")
+            raise EngineError("problem", f"must be an object, got {type(data).__name__}")
         unknown = sorted(set(data) - set(_FIELDS))
         if unknown:
-            raise EngineError(f"{unknown[0]}: unknown problem field (known: {list(_FIELDS)})")
+            raise EngineError(unknown[0], f"unknown problem field (known: {list(_FIELDS)})")
         if "structure" not in data:
-            raise EngineError("structure: missing")
+            raise EngineError("structure", "missing")
         kwargs: dict[str, Any] = {
             k: v
             for k, v in data.items()
@@ -339,7 +346,7 @@ class Problem:
         if "inertia" in data:
             inertia = data["inertia"]
             if not isinstance(inertia, list | tuple):
-                raise EngineError(f"inertia: must be a pair of scales, got {inertia!r}")
+                raise EngineError("inertia", f"must be a pair of scales, got {inertia!r}")
             kwargs["inertia"] = tuple(inertia)
         if data.get("bounds") is not None:
             kwargs["bounds"] = _bounds_from_mapping(data["structure"], data["bounds"])
@@ -528,19 +535,19 @@ class Problem:
 def _bounds_from_mapping(structure: Any, mapping: Any) -> tuple[tuple[str, float, float], ...]:
     structure = check_structure(structure)
     if not isinstance(mapping, dict):
-        raise EngineError("bounds: must map gain names to [lo, hi]")
+        raise EngineError("bounds", "must map gain names to [lo, hi]")
     names = GAIN_NAMES[structure]
     unknown = sorted(set(mapping) - set(names))
     if unknown:
         raise EngineError(
-            f"bounds.{unknown[0]}: unknown gain for structure {structure} (gains: {names})"
+            f"bounds.{unknown[0]}", f"unknown gain for structure {structure} (gains: {names})"
         )
     defaults = DEFAULT_BOUNDS[structure]
     rows = []
     for name in names:
         pair = mapping.get(name, defaults[name])
         if not isinstance(pair, list | tuple) or len(pair) != 2:
-            raise EngineError(f"bounds.{name}: must be [lo, hi], got {pair!r}")
+            raise EngineError(f"bounds.{name}", f"must be [lo, hi], got {pair!r}")
         rows.append((name, pair[0], pair[1]))
     return tuple(rows)
 
@@ -553,19 +560,19 @@ def _check_bounds(
         defaults = DEFAULT_BOUNDS[structure]
         return tuple((name, float(defaults[name][0]), float(defaults[name][1])) for name in names)
     if tuple(row[0] for row in bounds) != names:
-        raise EngineError(f"bounds: must list the gains {names} in order")
+        raise EngineError("bounds", f"must list the gains {names} in order")
     checked = []
     for name, lo, hi in bounds:
         lo = check_finite(f"bounds.{name}", lo)
         hi = check_finite(f"bounds.{name}", hi)
         if not lo < hi:
             raise EngineError(
-                f"bounds.{name}: lower bound must be below upper bound, got [{lo}, {hi}]"
+                f"bounds.{name}", f"lower bound must be below upper bound, got [{lo}, {hi}]"
             )
         limit_lo, limit_hi = GAIN_LIMITS[name]
         if lo < limit_lo or hi > limit_hi:
             raise EngineError(
-                f"bounds.{name}: must lie inside [{limit_lo}, {limit_hi}], got [{lo}, {hi}]"
+                f"bounds.{name}", f"must lie inside [{limit_lo}, {limit_hi}], got [{lo}, {hi}]"
             )
         checked.append((name, lo, hi))
     return tuple(checked)

@@ -82,50 +82,53 @@ class ScenarioSet:
     def from_dict(cls, data: Any) -> ScenarioSet:
         """Validate ``problem.scenarios``; every error names its field under ``scenarios.``."""
         if not isinstance(data, dict):
-            raise EngineError(f"scenarios: must be an object, got {data!r}")
+            raise EngineError("scenarios", f"must be an object, got {data!r}")
         unknown = sorted(set(data) - set(AXES) - set(_OPTIONS))
         if unknown:
             raise EngineError(
-                f"scenarios.{unknown[0]}: unknown axis or option (axes: {list(AXES)}; "
-                f"options: {list(_OPTIONS)})"
+                f"scenarios.{unknown[0]}",
+                f"unknown axis or option (axes: {list(AXES)}; options: {list(_OPTIONS)})",
             )
         aggregate = data.get("aggregate", "mean")
         if aggregate not in AGGREGATES:
-            raise EngineError(f"scenarios.aggregate: must be one of {list(AGGREGATES)}, got "
+            raise EngineError("scenarios.aggregate", f"must be one of {list(AGGREGATES)}, got "
                               f"{aggregate!r}")  # fmt: skip
         sampling = data.get("sampling", "grid")
         if sampling not in SAMPLINGS:
-            raise EngineError(f"scenarios.sampling: must be one of {list(SAMPLINGS)}, got "
+            raise EngineError("scenarios.sampling", f"must be one of {list(SAMPLINGS)}, got "
                               f"{sampling!r}")  # fmt: skip
         level = check_finite("scenarios.cvar_level", data.get("cvar_level", 0.9))
         if not 0.0 < level < 1.0:
-            raise EngineError(f"scenarios.cvar_level: must lie in (0, 1), got {level!r}")
+            raise EngineError("scenarios.cvar_level", f"must lie in (0, 1), got {level!r}")
         count = _integer("scenarios.count", data.get("count", 0), 0, MAX_SCENARIOS)
         seed = _integer("scenarios.seed", data.get("seed", 0), 0, MAX_NOISE_SEED)
         axes = tuple(
             (name, _axis_values(name, data[name], sampling)) for name in AXES if name in data
         )
         if not axes:
-            raise EngineError(f"scenarios: needs at least one axis of {list(AXES)}")
+            raise EngineError("scenarios", f"needs at least one axis of {list(AXES)}")
         if sampling == "grid":
             if "count" in data:
-                raise EngineError("scenarios.count: only for sampling 'latin-hypercube'")
+                raise EngineError("scenarios.count", "only for sampling 'latin-hypercube'")
             size = math.prod(len(values) for _, values in axes)
             if size > MAX_SCENARIOS:
-                raise EngineError(f"scenarios: a grid of {size} scenarios; at most {MAX_SCENARIOS}")
+                raise EngineError(
+                    "scenarios", f"a grid of {size} scenarios; at most {MAX_SCENARIOS}"
+                )
         else:
             if count < 1:
-                raise EngineError("scenarios.count: a Latin-hypercube sample needs count >= 1")
+                raise EngineError("scenarios.count", "a Latin-hypercube sample needs count >= 1")
             if "scenario.noise_seed" in data:
                 raise EngineError(
-                    "scenarios.scenario.noise_seed: list noise seeds in a grid, not a range"
+                    "scenarios.scenario.noise_seed", "list noise seeds in a grid, not a range"
                 )
         if aggregate == "paper":
             names = [name for name, _ in axes]
             if sampling != "grid" or names != ["inertia"] or len(axes[0][1]) != 2:
                 raise EngineError(
-                    "scenarios.aggregate: 'paper' is eq. (23) over an inertia pair: the set "
-                    'must be a grid of exactly {"inertia": [nominal, robust]}'
+                    "scenarios.aggregate",
+                    "'paper' is eq. (23) over an inertia pair: the set "
+                    'must be a grid of exactly {"inertia": [nominal, robust]}',
                 )
         return cls(axes, aggregate, sampling, count, seed, level)
 
@@ -200,16 +203,16 @@ class ScenarioSet:
 
 def _integer(name: str, value: Any, low: int, high: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-        raise EngineError(f"{name}: must be an integer in [{low}, {high}], got {value!r}")
+        raise EngineError(name, f"must be an integer in [{low}, {high}], got {value!r}")
     return value
 
 
 def _axis_values(name: str, values: Any, sampling: str) -> tuple[float, ...]:
     where = f"scenarios.{name}"
     if not isinstance(values, list | tuple) or not values:
-        raise EngineError(f"{where}: must be a non-empty list of values")
+        raise EngineError(where, "must be a non-empty list of values")
     if len(values) > MAX_SCENARIOS:
-        raise EngineError(f"{where}: {len(values)} values; at most {MAX_SCENARIOS}")
+        raise EngineError(where, f"{len(values)} values; at most {MAX_SCENARIOS}")
     if name == "scenario.noise_seed":
         return tuple(_integer(where, v, 0, MAX_NOISE_SEED) for v in values)
     low, high = INERTIA_RANGE if name == "inertia" else FIELD_RANGES[name]
@@ -218,9 +221,9 @@ def _axis_values(name: str, values: Any, sampling: str) -> tuple[float, ...]:
         number = check_finite(where, value)
         if not low <= number <= high or (name in ("inertia", "plant.Tc") and number <= 0.0):
             raise EngineError(
-                f"{where}: every value must lie in [{low:g}, {high:g}], got {value!r}"
+                f"{where}", f"every value must lie in [{low:g}, {high:g}], got {value!r}"
             )
         checked.append(number)
     if sampling == "latin-hypercube" and (len(checked) != 2 or not checked[0] < checked[1]):
-        raise EngineError(f"{where}: a Latin-hypercube axis is a range [low, high], low < high")
+        raise EngineError(where, "a Latin-hypercube axis is a range [low, high], low < high")
     return tuple(checked)

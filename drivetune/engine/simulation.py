@@ -46,9 +46,11 @@ class LoopOptions:
 
     def __post_init__(self) -> None:
         if self.delay not in ("lag", "transport"):
-            raise EngineError(f"delay: must be 'lag' or 'transport', got {self.delay!r}")
+            raise EngineError("delay", f"must be 'lag' or 'transport', got {self.delay!r}")
         if not isinstance(self.ideal_feedback, bool):
-            raise EngineError(f"ideal_feedback: must be true or false, got {self.ideal_feedback!r}")
+            raise EngineError(
+                "ideal_feedback", f"must be true or false, got {self.ideal_feedback!r}"
+            )
 
 
 @dataclass(frozen=True)
@@ -85,22 +87,22 @@ def gain_matrix(
         X = np.asarray(candidates, dtype=np.float64)
     except (TypeError, ValueError):
         raise EngineError(
-            f"candidates: expected an (n, {len(names)}) array of numbers for gains {names}"
+            "candidates", f"expected an (n, {len(names)}) array of numbers for gains {names}"
         ) from None
     if X.ndim == 1:
         X = X[None, :]
     if X.ndim != 2 or X.shape[1] != len(names) or X.shape[0] == 0:
         raise EngineError(
-            f"candidates: expected shape (n, {len(names)}) for gains {names}, "
-            f"got {np.shape(candidates)}"
+            "candidates",
+            f"expected shape (n, {len(names)}) for gains {names}, got {np.shape(candidates)}",
         )
     for column, name in enumerate(names):
         values = X[:, column]
         if not np.all(np.isfinite(values)):
-            raise EngineError(f"{name}: must be finite")
+            raise EngineError(name, "must be finite")
         lo, hi = GAIN_LIMITS[name]
         if values.min() < lo or values.max() > hi:
-            raise EngineError(f"{name}: must lie in [{lo}, {hi}]")
+            raise EngineError(name, f"must lie in [{lo}, {hi}]")
     return np.ascontiguousarray(X)
 
 
@@ -109,10 +111,10 @@ def gains_vector(structure: int, gains: Mapping[str, float]) -> np.ndarray:
     names = GAIN_NAMES[check_structure(structure)]
     unknown = sorted(set(gains) - set(names))
     if unknown:
-        raise EngineError(f"{unknown[0]}: unknown gain for structure {structure} (gains: {names})")
+        raise EngineError(unknown[0], f"unknown gain for structure {structure} (gains: {names})")
     missing = [name for name in names if name not in gains]
     if missing:
-        raise EngineError(f"{missing[0]}: missing gain for structure {structure} (gains: {names})")
+        raise EngineError(missing[0], f"missing gain for structure {structure} (gains: {names})")
     row = [check_finite(name, gains[name]) for name in names]
     vector: np.ndarray = gain_matrix(structure, [row])[0]
     return vector
@@ -198,7 +200,7 @@ def check_scales(scales: Sequence[float], name: str = "t2_scale") -> tuple[float
     """Validate inertia scales (multiples of T2n): finite and > 0, at least one."""
     values = tuple(check_finite(name, s, positive=True) for s in scales)
     if not values:
-        raise EngineError(f"{name}: at least one inertia is needed")
+        raise EngineError(name, "at least one inertia is needed")
     return values
 
 
@@ -228,7 +230,7 @@ def _checked_reference(reference: np.ndarray, steps: int) -> np.ndarray:
     """``reference`` as a contiguous float array of ``steps`` finite values, or raise."""
     values = np.ascontiguousarray(reference, dtype=np.float64)
     if values.shape != (steps,) or not np.isfinite(values).all():
-        raise EngineError(f"reference: must be {steps} finite values, one per sample")
+        raise EngineError("reference", f"must be {steps} finite values, one per sample")
     return values
 
 
@@ -321,8 +323,9 @@ def run_batch(
     bench = force_bench or any(bench_effects(p, scenario) for p in plants)
     if bench and options.ideal_feedback:
         raise EngineError(
-            "ideal_feedback: not available with the bench's imperfections (plant.Dc, b1, b2, "
-            "c1, c2, Ti, scenario.encoder_pulses, delay_samples); it feeds eq. (1)'s true states"
+            "ideal_feedback",
+            "not available with the bench's imperfections (plant.Dc, b1, b2, "
+            "c1, c2, Ti, scenario.encoder_pulses, delay_samples); it feeds eq. (1)'s true states",
         )
     # The limits' statistics only when asked (limits, a robustness map; the bench kernel always
     # keeps them); a scenario set's lanes alone need only their terms.

@@ -66,8 +66,9 @@ def linear_loop(
     size = BASE_STATES + max(d, 0)
     if size > MAX_LOOP_STATES:
         raise EngineError(
-            f"td: a transport delay of {d} samples (td/Ts) makes a loop of {size} states; the "
-            f"analysis takes at most {MAX_LOOP_STATES} (raise Ts or shorten td)"
+            "td",
+            f"a transport delay of {d} samples (td/Ts) makes a loop of {size} states; the "
+            f"analysis takes at most {MAX_LOOP_STATES} (raise Ts or shorten td)",
         )
     phi, gam, inv_t2, obs_a, obs_b = loop_matrices(plant, observer, Ts, check_scales((t2_scale,)))
     out = np.zeros((size, size + 2))

@@ -47,9 +47,9 @@ def render(description: ControllerDescription, fmt: str, real: str = "double") -
         return render_python(description)
     if fmt == "fmu":
         if real != "double":
-            raise ExportError("float: the FMU computes in double (fmi2Real) only")
+            raise ExportError("float", "the FMU computes in double (fmi2Real) only")
         return render_fmu(description)
-    raise ExportError(f"format: must be one of {', '.join(FORMATS)}, got {fmt!r}")
+    raise ExportError("format", f"must be one of {', '.join(FORMATS)}, got {fmt!r}")
 
 
 def fmu_archive(description: ControllerDescription) -> bytes:

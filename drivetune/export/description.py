@@ -203,25 +203,27 @@ def describe_controller(
     problem = problem if problem is not None else Problem(structure=structure)
     try:
         x = gains_vector(structure, gains)
-    except ValueError as exc:
-        raise ExportError(str(exc)) from None
+    except FieldError as exc:
+        raise ExportError(exc.field, exc.detail) from None
     if problem.structure != structure:
         raise ExportError(
-            f"structure: the gains are for Structure {structure}, the problem is for "
-            f"Structure {problem.structure}"
+            "structure",
+            f"the gains are for Structure {structure}, the problem is for "
+            f"Structure {problem.structure}",
         )
     if problem.ideal_feedback:
         raise ExportError(
-            "ideal_feedback: the problem feeds the true ṁs, m̈s, which a drive cannot measure; "
-            "export needs the observer"
+            "ideal_feedback",
+            "the problem feeds the true ṁs, m̈s, which a drive cannot measure; "
+            "export needs the observer",
         )
     try:  # the engine's rule for a sample time (FIELD_RANGES), not a second copy of it
         Ts = problem.scenario.Ts if Ts is None else check_range("scenario.Ts", Ts)
     except FieldError as exc:
-        raise ExportError(f"ts: {exc.detail} (the engine's scenario.Ts range)") from None
+        raise ExportError("ts", f"{exc.detail} (the engine's scenario.Ts range)") from None
     discretisation = observer or problem.observer.discretisation
     if discretisation not in ("zoh", "euler"):
-        raise ExportError(f"observer: must be 'zoh' or 'euler', got {discretisation!r}")
+        raise ExportError("observer", f"must be 'zoh' or 'euler', got {discretisation!r}")
     observer_params = replace(problem.observer, discretisation=discretisation)
     ctrl, steps = controller_coefficients(structure, x[None, :], Ts, problem.delay)
     kp, ki, k1, k4, k7, a = (float(v) for v in ctrl[:, 0])
@@ -232,7 +234,7 @@ def describe_controller(
         feedback, lag, delay = "transport", None, int(steps[0])
         if delay > MAX_DELAY_STEPS:
             raise ExportError(
-                f"td: a transport delay of {delay} samples exceeds {MAX_DELAY_STEPS:,} samples"
+                "td", f"a transport delay of {delay} samples exceeds {MAX_DELAY_STEPS:,} samples"
             )
     observer_T1 = observer_params.motor_time_constant(problem.plant.T1)
     phi, gamma = discrete_observer(observer_T1, observer_params, Ts)

@@ -15,7 +15,7 @@ REALS: tuple[Real, ...] = ("double", "float")
 def check_real(real: str) -> Real:
     """Return ``real`` if it is ``"float"`` or ``"double"``; raise naming the field otherwise."""
     if real not in REALS:
-        raise ExportError(f"float: must be 'float' or 'double', got {real!r}")
+        raise ExportError("float", f"must be 'float' or 'double', got {real!r}")
     return real
 
 

@@ -65,10 +65,10 @@ class PlantVariables:
                 continue
             role, sep, name = (s.strip() for s in item.partition("="))
             if not sep or not name:
-                raise ExportError(f"plant_vars: expected role=name, got {item!r}")
+                raise ExportError("plant_vars", f"expected role=name, got {item!r}")
             if role not in roles:
                 raise ExportError(
-                    f"plant_vars: unknown role {role!r}; roles: {', '.join(sorted(roles))}"
+                    "plant_vars", f"unknown role {role!r}; roles: {', '.join(sorted(roles))}"
                 )
             mapping[role] = name
         return cls(**mapping)
@@ -174,11 +174,11 @@ def verify_plant_fmu(
         When the FMU cannot be read, built or stepped, or lacks a named variable.
     """
     if controller not in CONTROLLERS:
-        raise ExportError(f"controller: must be one of {', '.join(CONTROLLERS)}")
+        raise ExportError("controller", f"must be one of {', '.join(CONTROLLERS)}")
     if not (np.isfinite(t2_scale) and t2_scale > 0):
-        raise ExportError(f"t2_scale: must be a positive number, got {t2_scale!r}")
+        raise ExportError("t2_scale", f"must be a positive number, got {t2_scale!r}")
     if not plant_fmu.is_file():
-        raise ExportError(f"plant_fmu: no such file {str(plant_fmu)!r}")
+        raise ExportError("plant_fmu", f"no such file {str(plant_fmu)!r}")
     names = variables or PlantVariables()
     problem = d.problem
     scenario = replace(problem.scenario, Ts=d.Ts, noise_sigma=noise_sigma, noise_seed=noise_seed)

@@ -240,7 +240,7 @@ def _fmu_implementation(
     from drivetune.export.render_fmu import render_fmu
 
     if real != "double":
-        raise ExportError("the FMU export computes in double only")
+        raise ExportError("real", "the FMU export computes in double only")
     build = workdir / "fmu"
     build.mkdir(exist_ok=True)
     archive = build / "drivetune_ctrl.fmu"
@@ -380,13 +380,13 @@ def controller_implementation(
     """
     if kind == "python":
         if real != "double":
-            raise ExportError("the Python export computes in double only")
+            raise ExportError("real", "the Python export computes in double only")
         module = load_python(render_python(d)[MODULE])
         return module.init, module.step
     if kind == "fmu":
         return _fmu_implementation(d, real, workdir, cleanup)
     if kind != "c":
-        raise ExportError(f"implementation: must be 'c', 'python' or 'fmu', got {kind!r}")
+        raise ExportError("implementation", f"must be 'c', 'python' or 'fmu', got {kind!r}")
     build = workdir / real
     build.mkdir(exist_ok=True)
     controller = CController(

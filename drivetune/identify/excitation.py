@@ -25,9 +25,9 @@ def step_with_prbs(
 ) -> list[float]:
     """One reference value per sample: ``level + amplitude·b(t)`` with ``b`` random ±1 bits."""
     if steps < 1:
-        raise IdentificationError(f"steps: must be at least 1, got {steps}")
+        raise IdentificationError("steps", f"must be at least 1, got {steps}")
     if not (math.isfinite(bit_time) and bit_time >= Ts > 0):
-        raise IdentificationError(f"bit_time: must be at least Ts = {Ts!r}, got {bit_time!r}")
+        raise IdentificationError("bit_time", f"must be at least Ts = {Ts!r}, got {bit_time!r}")
     per_bit = max(1, int(round(bit_time / Ts)))
     bits = rng.choice(np.array([-1.0, 1.0]), size=math.ceil(steps / per_bit))
     sequence = np.repeat(bits, per_bit)[:steps]

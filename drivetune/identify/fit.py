@@ -101,12 +101,12 @@ def identify(
         The twin whose time constants centre the search box (default ``initial``).
     """
     if not experiments:
-        raise IdentificationError("experiments: at least one recording is needed")
+        raise IdentificationError("experiments", "at least one recording is needed")
     unknown = [name for name in fit if name not in FITTABLE]
     if unknown or not fit:
-        raise IdentificationError(f"fit: choose from {FITTABLE}, got {list(fit)!r}")
+        raise IdentificationError("fit", f"choose from {FITTABLE}, got {list(fit)!r}")
     if not delays or any(not isinstance(d, int) or d < 0 for d in delays):
-        raise IdentificationError(f"delays: must be non-negative integers, got {list(delays)!r}")
+        raise IdentificationError("delays", f"must be non-negative integers, got {list(delays)!r}")
     names = tuple(fit)
     transform = _Transform(names, initial, around or initial)
 

@@ -45,29 +45,30 @@ class Traces:
     ) -> Traces:
         """Check and wrap a recording; the first problem found raises, naming its trace."""
         if not (isinstance(Ts, int | float) and math.isfinite(Ts) and Ts > 0):
-            raise IdentificationError(f"Ts: must be a positive number, got {Ts!r}")
+            raise IdentificationError("Ts", f"must be a positive number, got {Ts!r}")
         arrays = {}
         for name, values in (("t", t), ("w1", w1), ("w2", w2), ("me", me)):
             try:
                 array = np.asarray(values, dtype=np.float64)
             except (TypeError, ValueError, OverflowError):
-                raise IdentificationError(f"{name}: must be a list of numbers") from None
+                raise IdentificationError(name, "must be a list of numbers") from None
             if array.ndim != 1 or array.size < 2:
-                raise IdentificationError(f"{name}: must be a list of at least two numbers")
+                raise IdentificationError(name, "must be a list of at least two numbers")
             if not np.isfinite(array).all():
                 k = int(np.flatnonzero(~np.isfinite(array))[0])
-                raise IdentificationError(f"{name}: sample {k} is not finite")
+                raise IdentificationError(name, f"sample {k} is not finite")
             arrays[name] = array
         lengths = {name: a.size for name, a in arrays.items()}
         if len(set(lengths.values())) != 1:
-            raise IdentificationError(f"t: the traces' lengths differ ({lengths})")
+            raise IdentificationError("t", f"the traces' lengths differ ({lengths})")
         expected = np.arange(arrays["t"].size) * float(Ts)
         stray = np.flatnonzero(np.abs(arrays["t"] - expected) > TIME_TOLERANCE * Ts + 1e-12)
         if stray.size:
             k = int(stray[0])
             raise IdentificationError(
-                f"t: sample {k} is at {float(arrays['t'][k])!r} s, not k·Ts = "
-                f"{float(expected[k])!r} s (Ts = {Ts!r})"
+                "t",
+                f"sample {k} is at {float(arrays['t'][k])!r} s, not k·Ts = "
+                f"{float(expected[k])!r} s (Ts = {Ts!r})",
             )
         return cls(Ts=float(Ts), load=float(load), load_time=float(load_time), **arrays)
 

@@ -91,26 +91,27 @@ def parse_request(
     try:
         problem = Problem.from_dict(dict(body["problem"]))
     except EngineError as exc:
-        raise InvalidJobArgument(f"problem.{exc}") from None
+        raise InvalidJobArgument("problem." + exc.field, exc.detail) from None
     samples = budget * problem.scenario.steps * len(problem.inertia)
     if samples > max_model_samples:
         raise InvalidJobArgument(
-            f"problem.scenario.horizon: tuning the model would simulate {samples:,} samples "
+            "problem.scenario.horizon",
+            f"tuning the model would simulate {samples:,} samples "
             f"({budget} evaluations of {problem.scenario.steps:,} samples at "
-            f"{len(problem.inertia)} inertias); at most {max_model_samples:,}"
+            f"{len(problem.inertia)} inertias); at most {max_model_samples:,}",
         )
     experiment = dict(body["experiment"])
     if not isinstance(experiment.get("wref"), int | float):
         raise InvalidJobArgument(
-            "experiment.wref: a bench study's experiment is a step (a number); a reference per "
+            "experiment.wref",
+            "a bench study's experiment is a step (a number); a reference per "
             "sample is what the service itself sends for identification",
-            field="experiment.wref",
         )
     try:
         scenario = Scenario(**experiment)
     except EngineError as exc:  # it names scenario.<field>
-        message = str(exc).replace("scenario.", "experiment.", 1)
-        raise InvalidJobArgument(message) from None
+        field = exc.field.replace("scenario.", "experiment.", 1)
+        raise InvalidJobArgument(field, exc.detail) from None
     limits = Limits(**{k: float(v) for k, v in dict(body["limits"]).items()})
     return BenchStudyRequest(
         problem=problem,

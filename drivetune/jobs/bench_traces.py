@@ -46,7 +46,7 @@ def parse_traces(body: Mapping[str, Any], experiment: Mapping[str, Any]) -> Trac
     for name in TRACE_NAMES:
         values = body.get(name)
         if not isinstance(values, list | tuple) or any(isinstance(v, bool) for v in values):
-            raise InvalidTraces(f"{name}: must be a list of numbers", field=name)
+            raise InvalidTraces(name, "must be a list of numbers")
     Ts = float(experiment["Ts"])
     try:
         traces = Traces.from_lists(
@@ -56,12 +56,10 @@ def parse_traces(body: Mapping[str, Any], experiment: Mapping[str, Any]) -> Trac
             load_time=float(experiment["load_time"]),
         )
     except IdentificationError as exc:
-        raise InvalidTraces(str(exc), field=exc.field) from None
+        raise InvalidTraces(exc.field, exc.detail) from None
     steps = sample_count(float(experiment["horizon"]), Ts)
     if traces.steps != steps:
-        raise InvalidTraces(
-            f"t: the experiment has {steps} samples, the traces {traces.steps}", field="t"
-        )
+        raise InvalidTraces("t", f"the experiment has {steps} samples, the traces {traces.steps}")
     return traces
 
 

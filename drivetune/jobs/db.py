@@ -54,7 +54,7 @@ class UTCDateTime(TypeDecorator[datetime]):
         if value is None:
             return None
         if value.tzinfo is None:
-            raise InvalidJobArgument("timestamps must be timezone-aware (UTC)", field="timestamp")
+            raise InvalidJobArgument("timestamp", "must be timezone-aware (UTC)")
         value = value.astimezone(UTC)
         return value.replace(tzinfo=None) if dialect.name == "sqlite" else value
 
@@ -208,7 +208,7 @@ def make_engine(
             json_deserializer=load_json,
             **_pool(pool_size),
         )
-    raise InvalidJobArgument(f"database_url: unsupported database {parsed.get_backend_name()!r}")
+    raise InvalidJobArgument("database_url", f"unsupported database {parsed.get_backend_name()!r}")
 
 
 def write_engine(engine: Engine) -> Engine:

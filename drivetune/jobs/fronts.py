@@ -44,8 +44,7 @@ def best_within(points: Sequence[Point], objectives: Sequence[str], within: floa
     """
     if "J" not in objectives or "aggregate" not in objectives:
         raise InvalidJobArgument(
-            f"within: needs the objectives J and aggregate; the problem names {list(objectives)}",
-            field="within",
+            "within", f"needs the objectives J and aggregate; the problem names {list(objectives)}"
         )
     inside = [p for p in points if p["objectives"]["aggregate"] <= within]
     return min(inside, key=lambda p: p["objectives"]["J"]) if inside else None

@@ -82,19 +82,21 @@ def describe_problem(problem: Mapping[str, Any]) -> ProblemInfo:
 
 def optimizer_mismatch(
     optimizer: str, multi_objective: bool, objectives: tuple[str, ...]
-) -> str | None:
-    """Why ``optimizer`` cannot run a problem with ``objectives`` (None: it can), naming the
-    field a user changes: a multi-objective optimiser needs ``problem.objectives``; a
+) -> tuple[str, str] | None:
+    """Why ``optimizer`` cannot run a problem with ``objectives`` (None: it can), as the field a
+    user changes and what is wrong: a multi-objective optimiser needs ``problem.objectives``; a
     single-objective one refuses them."""
     if multi_objective and not objectives:
         return (
-            f"problem.objectives: {optimizer} searches several objectives; name two or three, "
-            'e.g. "objectives": ["J", "aggregate"]'
+            "problem.objectives",
+            f"{optimizer} searches several objectives; name two or three, "
+            'e.g. "objectives": ["J", "aggregate"]',
         )
     if objectives and not multi_objective:
         return (
-            f"optimizer.name: {optimizer} searches one objective and the problem names "
-            f"{list(objectives)}; use nsga2"
+            "optimizer.name",
+            f"{optimizer} searches one objective and the problem names "
+            f"{list(objectives)}; use nsga2",
         )
     return None
 

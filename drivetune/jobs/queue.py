@@ -32,7 +32,7 @@ from drivetune.jobs.db import run_transaction, session_factory, utcnow
 from drivetune.jobs.errors import InvalidJobArgument, RunNotFound, StudyNotFound
 from drivetune.jobs.models import Run, RunHistory, RunStatus, Study
 from drivetune.jobs.outcome import HistoryRow, RunOutcome
-from drivetune.jobs.problems import DescribeProblem, describe_problem
+from drivetune.jobs.problems import DescribeProblem, ProblemInfo, describe_problem
 from drivetune.jobs.settings import JobSettings, get_settings
 from drivetune.jobs.spec import StudySpec, parse_spec
 from drivetune.jobs.studies import EnqueueResult, cancel_study, enqueue_study, refresh_study
@@ -152,20 +152,31 @@ class JobQueue:
     def _now(self) -> datetime:
         now = self.clock()
         if now.tzinfo is None:
-            raise InvalidJobArgument("clock must return an aware UTC datetime", field="clock")
+            raise InvalidJobArgument("clock", "must return an aware UTC datetime")
         return now
 
     # -- submitting and cancelling ---------------------------------------------------------
 
     def enqueue(
-        self, spec: StudySpec | dict[str, Any], *, idempotency_key: str | None = None
+        self,
+        spec: StudySpec | dict[str, Any],
+        *,
+        idempotency_key: str | None = None,
+        info: ProblemInfo | None = None,
     ) -> EnqueueResult:
-        """Validate ``spec`` and store the study and its queued runs (:func:`enqueue_study`)."""
+        """Validate ``spec`` and store the study and its queued runs (:func:`enqueue_study`).
+
+        ``info`` is the problem already described at the edge
+        (:func:`drivetune.jobs.submission.validate_submission`); the queue's ``describe``
+        describes it otherwise, once, outside the transaction.
+        """
         parsed = parse_spec(spec, self.settings)
+        if info is None:
+            info = self.describe(parsed.problem)
         return run_transaction(
             self._write,
             lambda s: enqueue_study(
-                s, parsed, now=self._now(), idempotency_key=idempotency_key, describe=self.describe
+                s, parsed, now=self._now(), idempotency_key=idempotency_key, info=info
             ),
         )
 
@@ -189,7 +200,7 @@ class JobQueue:
             Claim only runs of these studies (all studies when None).
         """
         if not 1 <= len(owner) <= 200:
-            raise InvalidJobArgument("owner must be 1 to 200 characters long", field="owner")
+            raise InvalidJobArgument("owner", "must be 1 to 200 characters long")
         scope = None if study_ids is None else tuple(study_ids)
         return run_transaction(self._write, lambda s: self._claim(s, owner, scope))
 

@@ -25,7 +25,7 @@ from drivetune.jobs.chunks import chunked_objective
 from drivetune.jobs.errors import InvalidJobArgument, RunStopped
 from drivetune.jobs.models import RunStatus
 from drivetune.jobs.outcome import RunOutcome
-from drivetune.jobs.problems import DescribeProblem, box_of, describe_problem, optimizer_mismatch
+from drivetune.jobs.problems import ProblemInfo, box_of, describe_problem, optimizer_mismatch
 from drivetune.jobs.seeds import run_rng, run_seed
 from drivetune.jobs.selection import Candidate
 from drivetune.jobs.spec import StudySpec, parse_spec
@@ -117,14 +117,12 @@ def execute_run(
 
     parsed = parse_spec(spec, operator_limits=False)
     if not 0 <= run_index < parsed.runs:
-        raise InvalidJobArgument(
-            f"run_index must be in [0, {parsed.runs}), got {run_index}", field="run_index"
-        )
+        raise InvalidJobArgument("run_index", f"must be in [0, {parsed.runs}), got {run_index}")
     problem = Problem.from_dict(dict(parsed.problem))
     optimizer = get_optimizer(parsed.optimizer.name)
     mismatch = optimizer_mismatch(optimizer.name, optimizer.multi_objective, problem.objectives)
     if mismatch is not None:
-        raise InvalidJobArgument(mismatch)
+        raise InvalidJobArgument(*mismatch)
     stopped_at: list[int] = []
 
     def relay(progress: ProgressLike) -> bool:
@@ -230,7 +228,7 @@ def run_study_in_process(
     progress: StudyProgress | None = None,
     *,
     execute: Executor = execute_run,
-    describe: DescribeProblem = describe_problem,
+    info: ProblemInfo | None = None,
 ) -> StudyResult:
     """Run every run of a study in this process, one after the other, without a database.
 
@@ -242,8 +240,10 @@ def run_study_in_process(
         Optional per-iteration progress report (e.g. a progress bar).
     execute
         The run executor (:func:`execute_run`).
-    describe
-        Problem description (the engine's), for the bounds of the preferred-run rule.
+    info
+        The spec's problem as the engine described it (for the bounds of the preferred-run
+        rule), from :func:`drivetune.jobs.submission.validate_submission`; described here when
+        omitted.
 
     Returns
     -------
@@ -252,7 +252,8 @@ def run_study_in_process(
         preferred run), computed exactly as the queue computes it for a stored study.
     """
     parsed = parse_spec(spec)
-    info = describe(parsed.problem)
+    if info is None:
+        info = describe_problem(parsed.problem)
     outcomes: list[RunOutcome] = []
     for index in range(parsed.runs):
         callback = None if progress is None else _report_to(progress, index)

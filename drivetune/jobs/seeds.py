@@ -42,9 +42,9 @@ def run_seed_sequence(study_seed: int, runs: int, index: int) -> np.random.SeedS
         ``SeedSequence(study_seed).spawn(runs)[index]``.
     """
     if study_seed < 0:
-        raise InvalidJobArgument(f"seed: must be non-negative, got {study_seed}")
+        raise InvalidJobArgument("seed", f"must be non-negative, got {study_seed}")
     if not 0 <= index < runs:
-        raise ValueError(f"run index must be in [0, {runs}), got {index}")
+        raise InvalidJobArgument("run_index", f"must be in [0, {runs}), got {index}")
     return np.random.SeedSequence(study_seed).spawn(runs)[index]
 
 
@@ -82,6 +82,6 @@ def cell_study_seed(root_seed: int, structure: int, label: str) -> int:
         A study seed in ``[0, 2**63)``.
     """
     if root_seed < 0:
-        raise ValueError(f"seed must be non-negative, got {root_seed}")
+        raise InvalidJobArgument("seed", f"must be non-negative, got {root_seed}")
     sequence = np.random.SeedSequence(root_seed, spawn_key=(int(structure), label_code(label)))
     return int(sequence.generate_state(1, np.uint64)[0]) >> 1

@@ -51,7 +51,7 @@ def is_multi_objective(candidates: Sequence[Candidate]) -> bool:
     with and without one is an error."""
     with_volume = [c.hypervolume is not None for c in candidates]
     if any(with_volume) and not all(with_volume):
-        raise InvalidJobArgument("candidates: some runs have a hypervolume and some do not")
+        raise InvalidJobArgument("candidates", "some runs have a hypervolume and some do not")
     return bool(with_volume) and all(with_volume)
 
 
@@ -75,10 +75,10 @@ def feedback_size(gains: Mapping[str, float], bounds: Mapping[str, Sequence[floa
         if name not in gains:
             continue
         if name not in bounds:
-            raise InvalidJobArgument(f"bounds: missing the bound of feedback gain {name!r}")
+            raise InvalidJobArgument("bounds", f"missing the bound of feedback gain {name!r}")
         lo, hi = (float(v) for v in bounds[name])
         if not hi > lo:
-            raise InvalidJobArgument(f"bounds.{name}: need lo < hi, got ({lo}, {hi})")
+            raise InvalidJobArgument(f"bounds.{name}", f"need lo < hi, got ({lo}, {hi})")
         total += abs(float(gains[name])) / (hi - lo)
     return total
 
@@ -87,14 +87,10 @@ def check_selection(tolerance: float, rule: str) -> None:
     """Raise :class:`InvalidJobArgument` (a ``ValueError``) unless ``tolerance`` is finite and
     ≥ 0 and ``rule`` is known."""
     if not (math.isfinite(tolerance) and tolerance >= 0.0):
-        raise InvalidJobArgument(
-            f"selection.tolerance must be finite and >= 0, got {tolerance}",
-            field="selection.tolerance",
-        )
+        raise InvalidJobArgument("selection.tolerance", f"must be finite and >= 0, got {tolerance}")
     if rule not in SELECTION_RULES:
         raise InvalidJobArgument(
-            f"selection.rule must be one of {SELECTION_RULES}, got {rule!r}",
-            field="selection.rule",
+            "selection.rule", f"must be one of {SELECTION_RULES}, got {rule!r}"
         )
 
 
@@ -136,7 +132,7 @@ def select_preferred_run(
     check_selection(tolerance, rule)
     for candidate in candidates:
         if not math.isfinite(candidate.score):
-            raise InvalidJobArgument(f"candidates: run {candidate.index} has a non-finite score")
+            raise InvalidJobArgument("candidates", f"run {candidate.index} has a non-finite score")
     pool = near_best(candidates, tolerance)
     if not pool:
         return None

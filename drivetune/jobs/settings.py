@@ -22,6 +22,8 @@ HARD_MAX_EVALS = 1_000_000_000
 """Most objective evaluations one run can have."""
 HARD_MAX_TOTAL_EVALS = 100_000_000_000
 """Most evaluations a whole study (runs × max_evals) can have."""
+HARD_MAX_TOTAL_SAMPLES = 10**15
+"""Most simulated samples a whole study (runs × max_evals × samples per evaluation) can have."""
 MAX_BENCH_EXPERIMENTS = 1_000
 """Most experiments a bench study may ask for."""
 
@@ -87,7 +89,7 @@ class JobSettings(BaseSettings):
     max_runs: int = Field(default=100, ge=1, le=HARD_MAX_RUNS)
     max_evals: int = Field(default=1_000_000, ge=1, le=HARD_MAX_EVALS)
     max_total_evals: int = Field(default=10_000_000, ge=1, le=HARD_MAX_TOTAL_EVALS)
-    max_total_samples: int = Field(default=80_000_000_000, ge=1, le=10**15)
+    max_total_samples: int = Field(default=80_000_000_000, ge=1, le=HARD_MAX_TOTAL_SAMPLES)
 
     @model_validator(mode="after")
     def _heartbeat_inside_lease(self) -> JobSettings:

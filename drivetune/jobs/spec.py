@@ -15,6 +15,7 @@ import unicodedata
 from typing import Annotated, Any
 
 from pydantic import (
+    AfterValidator,
     BaseModel,
     ConfigDict,
     Field,
@@ -22,16 +23,23 @@ from pydantic import (
     StrictFloat,
     StrictInt,
     StrictStr,
+    TypeAdapter,
+    ValidationError,
     ValidationInfo,
     field_validator,
     model_validator,
 )
 
+from drivetune.engine.errors import EngineError
+from drivetune.engine.parameters import check_structure
+from drivetune.errors import FieldError
+from drivetune.jobs.errors import InvalidJobArgument
 from drivetune.jobs.selection import DEFAULT_RULE, DEFAULT_TOLERANCE, SELECTION_RULES
 from drivetune.jobs.settings import (
     HARD_MAX_EVALS,
     HARD_MAX_RUNS,
     HARD_MAX_TOTAL_EVALS,
+    HARD_MAX_TOTAL_SAMPLES,
     JobSettings,
     get_settings,
 )
@@ -71,6 +79,46 @@ JsonScalar = (
     StrictBool | StrictInt | StrictFloat | Annotated[StrictStr, Field(max_length=200)] | None
 )
 ConfigValue = JsonScalar | Annotated[list[JsonScalar], Field(max_length=64)]
+
+
+def _storable_problem(value: dict[str, Any]) -> dict[str, Any]:
+    """The spec's rules for a problem beyond its size: a structure (the engine's rule), a
+    bounded depth, finite UTF-8 JSON; raise an :class:`InvalidJobArgument` naming the field."""
+    try:  # the engine owns the rule
+        check_structure(value.get("structure"))
+    except EngineError as exc:
+        raise InvalidJobArgument(exc.field, exc.detail).located("problem.") from None
+    if _depth(value) > MAX_PROBLEM_DEPTH:
+        raise InvalidJobArgument(
+            "problem", f"must be nested at most {MAX_PROBLEM_DEPTH} levels deep"
+        )
+    try:  # stored as UTF-8 JSON: a lone surrogate (not text) cannot be
+        json.dumps(value, allow_nan=False, ensure_ascii=False).encode("utf-8")
+    except (TypeError, ValueError) as exc:
+        raise InvalidJobArgument("problem", f"must be finite JSON text: {exc}") from exc
+    return value
+
+
+ProblemObject = Annotated[
+    dict[Annotated[str, Field(max_length=64)], Any],
+    Field(max_length=64),
+    AfterValidator(_storable_problem),
+]
+"""A study's ``problem`` as the spec accepts it (the engine validates it in full later)."""
+
+PROBLEM_OBJECT: TypeAdapter[dict[str, Any]] = TypeAdapter(ProblemObject)
+"""Validates a problem object alone, as :class:`StudySpec` validates its ``problem``."""
+
+
+def first_field_error(exc: ValidationError, prefix: str = "") -> FieldError:
+    """The first error of a pydantic validation as a :class:`FieldError`: the field from its
+    location, or from the :class:`FieldError` a validator raised (taken as data, not text)."""
+    error = exc.errors()[0]
+    raised = error.get("ctx", {}).get("error")
+    if isinstance(raised, FieldError):
+        return raised
+    where = ".".join(str(part) for part in error["loc"])
+    return InvalidJobArgument(f"{prefix}{where}" if where else prefix.rstrip("."), error["msg"])
 
 
 def _settings(info: ValidationInfo) -> JobSettings:
@@ -148,27 +196,13 @@ class StudySpec(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    problem: Annotated[dict[Annotated[str, Field(max_length=64)], Any], Field(max_length=64)]
+    problem: ProblemObject
     optimizer: OptimizerSpec
     budget: BudgetSpec
     runs: Annotated[int, Field(ge=1, le=HARD_MAX_RUNS, strict=True)] = 12
     seed: Annotated[int, Field(ge=0, le=MAX_SEED, strict=True)] = 0
     name: Annotated[StrictStr | None, Field(max_length=200)] = None
     selection: SelectionSpec = Field(default_factory=SelectionSpec)
-
-    @field_validator("problem")
-    @classmethod
-    def _has_structure(cls, value: dict[str, Any]) -> dict[str, Any]:
-        structure = value.get("structure")
-        if isinstance(structure, bool) or structure not in (1, 2, 3):
-            raise ValueError("problem.structure must be 1, 2 or 3")
-        if _depth(value) > MAX_PROBLEM_DEPTH:
-            raise ValueError(f"problem must be nested at most {MAX_PROBLEM_DEPTH} levels deep")
-        try:  # stored as UTF-8 JSON: a lone surrogate (not text) cannot be
-            json.dumps(value, allow_nan=False, ensure_ascii=False).encode("utf-8")
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"problem must be finite JSON text: {exc}") from exc
-        return value
 
     @field_validator("name")
     @classmethod
@@ -244,7 +278,7 @@ _NO_OPERATOR_LIMITS = JobSettings.model_construct(
     max_runs=HARD_MAX_RUNS,
     max_evals=HARD_MAX_EVALS,
     max_total_evals=HARD_MAX_TOTAL_EVALS,
-    max_total_samples=10**15,
+    max_total_samples=HARD_MAX_TOTAL_SAMPLES,
 )
 
 

@@ -29,7 +29,7 @@ from drivetune.jobs.models import (
     Study,
     StudyStatus,
 )
-from drivetune.jobs.problems import DescribeProblem, describe_problem
+from drivetune.jobs.problems import ProblemInfo, describe_problem
 from drivetune.jobs.seeds import run_seed
 from drivetune.jobs.selection import Candidate
 from drivetune.jobs.spec import StudySpec
@@ -54,7 +54,7 @@ def enqueue_study(
     *,
     now: datetime,
     idempotency_key: str | None = None,
-    describe: DescribeProblem = describe_problem,
+    info: ProblemInfo | None = None,
 ) -> EnqueueResult:
     """Insert a study and one queued run per independent run, inside the caller's transaction.
 
@@ -69,8 +69,9 @@ def enqueue_study(
     idempotency_key
         Optional client key: a second enqueue with the same key and the same spec returns the
         first study; with a different spec it raises :class:`IdempotencyConflict`.
-    describe
-        Validates the problem and returns its canonical form, hash and bounds.
+    info
+        The spec's problem as the engine described it (canonical form, hash, bounds), from
+        :func:`drivetune.jobs.submission.validate_submission`; described here when omitted.
 
     Returns
     -------
@@ -78,10 +79,9 @@ def enqueue_study(
         The study id, whether it was created now, and its status.
     """
     if idempotency_key is not None and not 1 <= len(idempotency_key) <= 200:
-        raise InvalidJobArgument(
-            "idempotency_key must be 1 to 200 characters long", field="idempotency_key"
-        )
-    info = describe(spec.problem)
+        raise InvalidJobArgument("idempotency_key", "must be 1 to 200 characters long")
+    if info is None:
+        info = describe_problem(spec.problem)
     fingerprints = request_fingerprints(spec, info.problem)
     fingerprint = fingerprints[0]
     if idempotency_key is not None:

@@ -34,7 +34,7 @@ def summarize_fitness(
     if array.size == 0:
         return {"count": 0, "best": None, "median": None, "worst": None, "mean": None, "std": None}
     if not np.all(np.isfinite(array)):
-        raise InvalidJobArgument("values: must be finite")
+        raise InvalidJobArgument("values", "must be finite")
     low, high = float(array.min()), float(array.max())
     return {
         "count": int(array.size),

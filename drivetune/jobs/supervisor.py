@@ -19,6 +19,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import cast
 
+from drivetune.jobs.errors import InvalidJobArgument
 from drivetune.jobs.runner import Executor, execute_run
 from drivetune.jobs.settings import JobSettings, get_settings
 from drivetune.jobs.signals import install_signal_handlers, restore_signal_handlers
@@ -329,7 +330,7 @@ def run_workers(
         )
         return 0
     if concurrency < 1:
-        raise ValueError(f"concurrency must be >= 1, got {concurrency}")
+        raise InvalidJobArgument("concurrency", f"must be >= 1, got {concurrency}")
     supervisor = Supervisor.start(
         db_url,
         concurrency,

@@ -478,7 +478,7 @@ def start_worker_processes(
 ) -> list[multiprocessing.process.BaseProcess]:
     """Start ``count`` worker processes ``worker-1`` … ``worker-<count>``."""
     if count < 1:
-        raise InvalidJobArgument(f"concurrency: must be >= 1, got {count}")
+        raise InvalidJobArgument("concurrency", f"must be >= 1, got {count}")
     return [
         start_worker_process(
             db_url,

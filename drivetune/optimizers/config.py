@@ -106,7 +106,7 @@ class _FieldType:
         if value is None:
             if self.nullable:
                 return None
-            raise OptimizerError(f"{name}: must not be null")
+            raise OptimizerError(name, "must not be null")
         if self.base is bool:
             ok = isinstance(value, bool)
         elif self.base is int:
@@ -120,14 +120,14 @@ class _FieldType:
                 "one of " + ", ".join(self.choices) if self.choices else _JSON_TYPES[self.base]
             )
             raise OptimizerError(
-                f"{name}: expected {expected}, got {type(value).__name__} {value!r}"
+                f"{name}", f"expected {expected}, got {type(value).__name__} {value!r}"
             )
         value = self.base(value)
         if self.base is float and not math.isfinite(value):
-            raise OptimizerError(f"{name}: must be finite, got {value!r}")
+            raise OptimizerError(name, f"must be finite, got {value!r}")
         if self.choices is not None and value not in self.choices:
             raise OptimizerError(
-                f"{name}: expected one of {', '.join(self.choices)}, got {value!r}"
+                f"{name}", f"expected one of {', '.join(self.choices)}, got {value!r}"
             )
         return value
 
@@ -145,7 +145,7 @@ class _FieldType:
             return self.base(text)
         except ValueError:
             raise OptimizerError(
-                f"{name}: cannot read {text!r} as {_JSON_TYPES[self.base]}"
+                f"{name}", f"cannot read {text!r} as {_JSON_TYPES[self.base]}"
             ) from None
 
     def schema(self) -> dict[str, Any]:
@@ -183,7 +183,7 @@ class OptimizerConfig:
             for key, bound in f.metadata.get("limits", {}).items():
                 holds, symbol = _LIMIT_CHECKS[key]
                 if value is not None and not holds(value, bound):
-                    raise OptimizerError(f"{f.name}: must be {symbol} {bound}, got {value!r}")
+                    raise OptimizerError(f.name, f"must be {symbol} {bound}, got {value!r}")
             object.__setattr__(self, f.name, value)
         self.check()
 
@@ -194,13 +194,22 @@ class OptimizerConfig:
         """Raise an error naming ``high`` unless field ``low`` <= field ``high``."""
         if getattr(self, high) < getattr(self, low):
             raise OptimizerError(
-                f"{high}: must be >= {low}={getattr(self, low)!r}, got {getattr(self, high)!r}"
+                high, f"must be >= {low}={getattr(self, low)!r}, got {getattr(self, high)!r}"
             )
 
     @property
     def initial_evaluations(self) -> int:
         """Size of the first batch: a budget below it cannot start a run."""
         return int(getattr(self, self.population_field))
+
+    def check_budget(self, max_evals: int) -> None:
+        """Raise an error naming ``max_evals`` if it is smaller than the first batch."""
+        if max_evals < self.initial_evaluations:
+            raise OptimizerError(
+                "max_evals",
+                f"budget of {max_evals} evaluations is smaller than one "
+                f"population ({self.population_field}={self.initial_evaluations})",
+            )
 
     @classmethod
     def parse(cls, config: Mapping[str, Any] | OptimizerConfig | None) -> Self:
@@ -218,16 +227,17 @@ class OptimizerConfig:
             return config
         if isinstance(config, OptimizerConfig):
             raise OptimizerError(
-                f"config: expected {cls.__module__}.{cls.__qualname__} or a dict, "
-                f"got {type(config).__module__}.{type(config).__qualname__}"
+                "config",
+                f"expected {cls.__module__}.{cls.__qualname__} or a dict, "
+                f"got {type(config).__module__}.{type(config).__qualname__}",
             )
         if not isinstance(config, Mapping):
-            raise OptimizerError(f"config: expected a dict, got {type(config).__name__}")
+            raise OptimizerError("config", f"expected a dict, got {type(config).__name__}")
         known = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(str(k) for k in config if k not in known)
         if unknown:
             raise OptimizerError(
-                f"config: unknown key(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}"
+                "config", f"unknown key(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}"
             )
         return cls(**config)
 
@@ -236,7 +246,7 @@ class OptimizerConfig:
         """Convert ``text`` to the type of field ``key`` (unknown keys raise, named)."""
         fields = {f.name: f for f in dataclasses.fields(cls)}
         if key not in fields:
-            raise OptimizerError(f"config: unknown key {key}; known: {', '.join(sorted(fields))}")
+            raise OptimizerError("config", f"unknown key {key}; known: {', '.join(sorted(fields))}")
         return _FieldType.of(typing.get_type_hints(cls)[key]).from_text(key, text)
 
     @classmethod

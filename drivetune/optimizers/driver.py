@@ -122,9 +122,9 @@ class Budget:
     def __post_init__(self) -> None:
         value = self.max_evals
         if isinstance(value, bool) or not isinstance(value, int | np.integer):
-            raise OptimizerError(f"max_evals: expected an integer, got {value!r}")
+            raise OptimizerError("max_evals", f"expected an integer, got {value!r}")
         if value < 1:
-            raise OptimizerError(f"max_evals: must be >= 1, got {value}")
+            raise OptimizerError("max_evals", f"must be >= 1, got {value}")
         object.__setattr__(self, "max_evals", int(value))
 
 
@@ -228,14 +228,14 @@ def parse_bounds(bounds: BoundsLike) -> tuple[np.ndarray, np.ndarray]:
     try:
         box = np.array(bounds, dtype=np.float64)
     except (TypeError, ValueError):
-        raise OptimizerError("bounds: expected a sequence of (lo, hi) pairs") from None
+        raise OptimizerError("bounds", "expected a sequence of (lo, hi) pairs") from None
     if box.ndim != 2 or box.shape[1] != 2 or box.shape[0] == 0:
-        raise OptimizerError(f"bounds: expected shape (d, 2) with d >= 1, got {box.shape}")
+        raise OptimizerError("bounds", f"expected shape (d, 2) with d >= 1, got {box.shape}")
     if not np.all(np.isfinite(box)):
-        raise OptimizerError("bounds: every bound must be finite")
+        raise OptimizerError("bounds", "every bound must be finite")
     bad = np.flatnonzero(box[:, 0] >= box[:, 1])
     if bad.size:
-        raise OptimizerError(f"bounds: need lo < hi, violated in dimension(s) {bad.tolist()}")
+        raise OptimizerError("bounds", f"need lo < hi, violated in dimension(s) {bad.tolist()}")
     return box[:, 0].copy(), box[:, 1].copy()
 
 
@@ -296,19 +296,15 @@ class RunState:
         callback: Callback | None = None,
     ) -> None:
         if not isinstance(budget, Budget):
-            raise OptimizerError(f"budget: expected a Budget, got {type(budget).__name__}")
+            raise OptimizerError("budget", f"expected a Budget, got {type(budget).__name__}")
         if not isinstance(rng, np.random.Generator):
             raise OptimizerError(
-                f"rng: expected a numpy.random.Generator, got {type(rng).__name__}"
+                "rng", f"expected a numpy.random.Generator, got {type(rng).__name__}"
             )
         if not callable(objective):
-            raise OptimizerError("objective: must be callable")
+            raise OptimizerError("objective", "must be callable")
         self.lower, self.upper = parse_bounds(bounds)
-        if budget.max_evals < config.initial_evaluations:
-            raise OptimizerError(
-                f"max_evals: budget of {budget.max_evals} evaluations is smaller than one "
-                f"population ({config.population_field}={config.initial_evaluations})"
-            )
+        config.check_budget(budget.max_evals)
         self.rng = rng
         self.budget = budget
         self.config = config
@@ -394,7 +390,8 @@ class RunState:
             violation = _checked_scores(raw.violation, k, X, "objective.violation")
             if np.any(violation < 0.0) or np.any(objective >= raw.offset):
                 raise OptimizerError(
-                    f"objective: a violation below 0 or a value not below the offset {raw.offset!r}"
+                    "objective",
+                    f"a violation below 0 or a value not below the offset {raw.offset!r}",
                 )
             out = np.where(violation == 0.0, objective, raw.offset + violation)
         else:
@@ -437,22 +434,23 @@ class RunState:
         raw = self._objective(batch)
         if not isinstance(raw, MultiObjective):
             raise OptimizerError(
-                "objective: this optimiser needs several objectives (MultiObjective scores); "
-                f"got {type(raw).__name__}"
+                "objective",
+                "this optimiser needs several objectives (MultiObjective scores); "
+                f"got {type(raw).__name__}",
             )
         F = np.asarray(raw.F, dtype=np.float64)
         if F.ndim != 2 or F.shape[0] != k or F.shape[1] < 2:
-            raise OptimizerError(f"objective: expected shape ({k}, m >= 2), got {F.shape}")
+            raise OptimizerError("objective", f"expected shape ({k}, m >= 2), got {F.shape}")
         for column in range(F.shape[1]):
             _checked_scores(F[:, column], k, X, f"objective[{column}]")
         violation = _checked_scores(raw.violation, k, X, "objective.violation")
         reference = np.asarray(raw.reference, dtype=np.float64)
         if reference.shape != (F.shape[1],) or not np.all(np.isfinite(reference)):
             raise OptimizerError(
-                f"objective.reference: expected {F.shape[1]} finite values, got {reference!r}"
+                "objective.reference", f"expected {F.shape[1]} finite values, got {reference!r}"
             )
         if np.any(violation < 0.0):
-            raise OptimizerError("objective.violation: a violation below 0")
+            raise OptimizerError("objective.violation", "a violation below 0")
         if self._front is None:
             self._front = FrontArchive(self.dim)
         self._reference = reference
@@ -524,16 +522,17 @@ def _checked_scores(raw: Any, k: int, X: np.ndarray, name: str) -> np.ndarray:
     try:
         out = np.asarray(raw, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise OptimizerError(f"{name}: output is not a float array: {exc}") from exc
+        raise OptimizerError(name, f"output is not a float array: {exc}") from exc
     if out.shape != (k,):
         raise OptimizerError(
-            f"{name}: expected shape ({k},) for a batch of {k} candidates, got {out.shape}"
+            f"{name}", f"expected shape ({k},) for a batch of {k} candidates, got {out.shape}"
         )
     bad = np.flatnonzero(~np.isfinite(out))
     if bad.size:
         raise OptimizerError(
-            f"{name}: returned non-finite values {out[bad[:3]].tolist()} for "
-            f"{bad.size} of {k} candidates (first at {X[bad[0]].tolist()})"
+            f"{name}",
+            f"returned non-finite values {out[bad[:3]].tolist()} for "
+            f"{bad.size} of {k} candidates (first at {X[bad[0]].tolist()})",
         )
     return out
 

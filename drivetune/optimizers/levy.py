@@ -24,7 +24,7 @@ __all__ = ["mantegna_sigma_u", "mantegna_draws", "levy_steps"]
 def _check_beta(beta: float) -> float:
     beta = float(beta)
     if not 0.0 < beta < 2.0:
-        raise OptimizerError(f"levy_beta: must be in (0, 2), got {beta!r}")
+        raise OptimizerError("levy_beta", f"must be in (0, 2), got {beta!r}")
     return beta
 
 

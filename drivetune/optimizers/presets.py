@@ -60,7 +60,7 @@ def resolve_label(label: str) -> tuple[str, dict[str, PresetValue]]:
     known = PRESETS.get(name, {})
     if preset not in known:
         choices = ", ".join(f"{name}:{p}" for p in known) or "none"
-        raise OptimizerError(f"optimizer: unknown preset {label!r}; known: {choices}")
+        raise OptimizerError("optimizer", f"unknown preset {label!r}; known: {choices}")
     overrides = dict(known[preset])
     spec.config_class.parse(overrides)
     return name, overrides

@@ -84,7 +84,7 @@ class Config(OptimizerConfig):
         c1, c2 = self.accelerations
         if self.variant == "constriction" and c1 + c2 <= 4.0:
             raise OptimizerError(
-                f"c1: the constriction form needs c1 + c2 > 4, got c1 + c2 = {c1 + c2}"
+                "c1", f"the constriction form needs c1 + c2 > 4, got c1 + c2 = {c1 + c2}"
             )
 
     @property

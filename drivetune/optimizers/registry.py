@@ -189,7 +189,7 @@ def get_optimizer(name: str) -> RegisteredOptimizer:
         return REGISTRY[name]
     except (KeyError, TypeError):
         raise OptimizerError(
-            f"optimizer: unknown optimiser {name!r}; known: {', '.join(REGISTRY)}"
+            "optimizer", f"unknown optimiser {name!r}; known: {', '.join(REGISTRY)}"
         ) from None
 
 
@@ -277,9 +277,9 @@ def parse_config_overrides(text: str, optimizer: str | None = None) -> dict[str,
             continue
         key, sep, value = (s.strip() for s in item.partition("="))
         if not sep or not key:
-            raise OptimizerError(f"config: expected key=value, got {item!r}")
+            raise OptimizerError("config", f"expected key=value, got {item!r}")
         if key in overrides:
-            raise OptimizerError(f"config: key {key} given twice")
+            raise OptimizerError("config", f"key {key} given twice")
         if config_class is not None:
             overrides[key] = config_class.convert_text(key, value)
         else:

@@ -4,7 +4,7 @@ A :class:`Problem` holds that JSON object (``structure`` and any of ``plant``, `
 ``scenario``, ``inertia``, ``weights``, ``bounds``, ``delay``, ``ideal_feedback``, ``error``,
 ``penalty``, ``divergence_limit``, ``tail_fraction``), checked when it is made exactly as
 ``POST /api/v1/studies`` and ``drivetune --problem`` check it
-(:mod:`drivetune.service.problem_input`). What the fields mean: MODEL.md and the engine's
+(:mod:`drivetune.jobs.problem_input`). What the fields mean: MODEL.md and the engine's
 :class:`drivetune.engine.Problem`, which :meth:`Problem.engine_problem` builds.
 """
 
@@ -17,7 +17,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from drivetune.service.problem_input import InvalidProblem, check_problem, read_problem_file
+from drivetune.jobs.problem_input import InvalidProblem, check_problem, read_problem_file
 
 if TYPE_CHECKING:
     from drivetune.engine.problem import Problem as EngineProblem
@@ -63,9 +63,9 @@ class Problem:
     def from_dict(cls, data: Mapping[str, Any]) -> Problem:
         """The problem of a JSON-style mapping (a study's ``problem`` over HTTP)."""
         if not isinstance(data, Mapping):
-            raise InvalidProblem(f"problem: must be an object, got {type(data).__name__}")
+            raise InvalidProblem("problem", f"must be an object, got {type(data).__name__}")
         if "structure" not in data:
-            raise InvalidProblem("structure: missing")
+            raise InvalidProblem("structure", "missing")
         fields = {str(k): v for k, v in data.items() if k != "structure"}
         return cls(data["structure"], **fields)
 

@@ -271,10 +271,10 @@ def tune(
     from drivetune.jobs.runner import run_study_in_process
     from drivetune.jobs.settings import get_settings
     from drivetune.jobs.spec import parse_spec
-    from drivetune.service.submission import validate_submission
+    from drivetune.jobs.submission import validate_submission
 
     chosen = as_problem(problem)
-    spec = validate_submission(
+    submission = validate_submission(
         parse_spec(
             {
                 "problem": chosen.to_dict(),
@@ -286,11 +286,12 @@ def tune(
         ),
         get_settings(),
     )
+    spec = submission.spec
     if progress:
         with StudyProgressBar(spec) as bar:
-            study = run_study_in_process(spec, progress=bar.update)
+            study = run_study_in_process(spec, progress=bar.update, info=submission.info)
     else:
-        study = run_study_in_process(spec)
+        study = run_study_in_process(spec, info=submission.info)
     return TuneResult(
         problem=chosen,
         optimizer=spec.optimizer.name,

@@ -29,16 +29,16 @@ def load_controller(source: str | Path) -> Controller:
         try:
             source = source.read_text(encoding="utf-8")
         except OSError as exc:
-            raise TestbenchError(f"controller: cannot read {source}: {exc.strerror}") from None
+            raise TestbenchError("controller", f"cannot read {source}: {exc.strerror}") from None
     module = types.ModuleType("drivetune_ctrl")
     try:
         exec(
             compile(source, "drivetune_ctrl.py", "exec"), module.__dict__
         )  # the service's own export
     except SyntaxError as exc:
-        raise TestbenchError(f"controller: not a Python module: {exc.msg}") from None
+        raise TestbenchError("controller", f"not a Python module: {exc.msg}") from None
     for name in ("init", "step"):
         if not callable(getattr(module, name, None)):
-            raise TestbenchError(f"controller: the module has no {name}() function")
+            raise TestbenchError("controller", f"the module has no {name}() function")
     controller: Controller = module
     return controller

@@ -103,7 +103,7 @@ class BenchDrive:
         if self.encoder_pulses is not None:
             pulses = _integer("encoder_pulses", self.encoder_pulses)
             if pulses < 1:
-                raise TestbenchError(f"encoder_pulses: must be at least 1, got {pulses}")
+                raise TestbenchError("encoder_pulses", f"must be at least 1, got {pulses}")
             object.__setattr__(self, "encoder_pulses", pulses)
 
     @property
@@ -117,11 +117,11 @@ class BenchDrive:
     def from_dict(cls, data: Any) -> BenchDrive:
         """Build from a JSON object; unknown keys are refused, naming the first."""
         if not isinstance(data, dict):
-            raise TestbenchError(f"bench: must be a JSON object, got {type(data).__name__}")
+            raise TestbenchError("bench", f"must be a JSON object, got {type(data).__name__}")
         known = [f.name for f in fields(cls)]
         unknown = sorted(set(data) - set(known))
         if unknown:
-            raise TestbenchError(f"{unknown[0]}: unknown bench field (known: {known})")
+            raise TestbenchError(unknown[0], f"unknown bench field (known: {known})")
         return cls(**data)
 
     @classmethod
@@ -130,9 +130,9 @@ class BenchDrive:
         try:
             data = json.loads(Path(path).read_text(encoding="utf-8"))
         except OSError as exc:
-            raise TestbenchError(f"bench: cannot read {path}: {exc.strerror}") from None
+            raise TestbenchError("bench", f"cannot read {path}: {exc.strerror}") from None
         except ValueError as exc:
-            raise TestbenchError(f"bench: {path} is not JSON: {exc}") from None
+            raise TestbenchError("bench", f"{path} is not JSON: {exc}") from None
         return cls.from_dict(data)
 
     def to_dict(self) -> dict[str, Any]:
@@ -142,17 +142,17 @@ class BenchDrive:
 def real_in_range(name: str, value: Any, low: float, high: float) -> float:
     """``value`` as a float in ``[low, high]``, or a :class:`TestbenchError` naming ``name``."""
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise TestbenchError(f"{name}: must be a number, got {value!r}")
+        raise TestbenchError(name, f"must be a number, got {value!r}")
     try:
         number = float(value)
     except OverflowError:  # an integer beyond the doubles
         number = math.inf
     if not (math.isfinite(number) and low <= number <= high):
-        raise TestbenchError(f"{name}: must lie in [{low:g}, {high:g}], got {value!r}")
+        raise TestbenchError(name, f"must lie in [{low:g}, {high:g}], got {value!r}")
     return number
 
 
 def _integer(name: str, value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 10**6:
-        raise TestbenchError(f"{name}: must be an integer in [0, 1000000], got {value!r}")
+        raise TestbenchError(name, f"must be an integer in [0, 1000000], got {value!r}")
     return value

@@ -34,7 +34,7 @@ class Experiment:
         horizon = real_in_range("horizon", self.horizon, 10.0 * Ts, 1e3)
         steps = int(round(horizon / Ts))
         if steps > MAX_SAMPLES:
-            raise TestbenchError(f"horizon: {steps} samples; at most {MAX_SAMPLES}")
+            raise TestbenchError("horizon", f"{steps} samples; at most {MAX_SAMPLES}")
         object.__setattr__(self, "Ts", Ts)
         object.__setattr__(self, "horizon", horizon)
         object.__setattr__(self, "load", real_in_range("load", self.load, -10.0, 10.0))
@@ -42,7 +42,7 @@ class Experiment:
         if isinstance(self.wref, list | tuple):
             if len(self.wref) != steps:
                 raise TestbenchError(
-                    f"wref: one value per sample needs {steps} values, got {len(self.wref)}"
+                    "wref", f"one value per sample needs {steps} values, got {len(self.wref)}"
                 )
             values = tuple(
                 real_in_range(f"wref[{k}]", v, -10.0, 10.0) for k, v in enumerate(self.wref)
@@ -65,11 +65,13 @@ class Experiment:
     @classmethod
     def from_dict(cls, data: Any) -> Experiment:
         if not isinstance(data, dict):
-            raise TestbenchError(f"experiment: must be a JSON object, got {type(data).__name__}")
+            raise TestbenchError("experiment", f"must be a JSON object, got {type(data).__name__}")
         known = ("Ts", "horizon", "wref", "load", "load_time")
         unknown = sorted(set(data) - set(known))
         if unknown:
-            raise TestbenchError(f"experiment.{unknown[0]}: unknown field (known: {list(known)})")
+            raise TestbenchError(
+                f"experiment.{unknown[0]}", f"unknown field (known: {list(known)})"
+            )
         return cls(**data)
 
     def to_dict(self) -> dict[str, Any]:

@@ -79,7 +79,7 @@ def run_experiment(
     when the drive has noise, so that the same generator state gives the same traces.
     """
     if drive.noise_sigma > 0.0 and rng is None:
-        raise TestbenchError("rng: a drive with noise_sigma > 0 needs a numpy Generator")
+        raise TestbenchError("rng", "a drive with noise_sigma > 0 needs a numpy Generator")
     N, Ts = experiment.steps, experiment.Ts
     reference = experiment.reference()
     noise = (
@@ -111,7 +111,7 @@ def run_experiment(
         w2m += float(noise[k, 1])
         command = float(controller.step(state, w1m, float(reference[k])))
         if not math.isfinite(command):
-            raise TestbenchError(f"controller: returned {command!r} at sample {k}")
+            raise TestbenchError("controller", f"returned {command!r} at sample {k}")
         commands[k] = command
         delayed = commands[k - drive.delay_samples] if k >= drive.delay_samples else 0.0
         current_input = min(max(delayed, -drive.torque_limit), drive.torque_limit)
@@ -160,7 +160,7 @@ def _advance(
             args=(drive, u, load),
         )
         if not solution.success:
-            raise TestbenchError(f"bench: the integration failed at t = {start:g}: "
+            raise TestbenchError("bench", f"the integration failed at t = {start:g}: "
                                  f"{solution.message}")  # fmt: skip
         y = solution.y[:, -1]
     return y

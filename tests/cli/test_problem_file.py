@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from drivetune.engine import Problem
-from drivetune.service.submission import InvalidProblem, describe_for_submission
+from drivetune.jobs.submission import InvalidProblem, describe_for_submission
 from tests.helpers.cli import run_cli
 from tests.helpers.engine import score_gains
 

@@ -162,7 +162,7 @@ class DaskExecutor:
     ) -> None:
         if tick_seconds <= 0 or report_seconds <= 0:
             raise InvalidJobArgument(
-                "tick_seconds and report_seconds must be > 0", field="tick_seconds"
+                "tick_seconds" if tick_seconds <= 0 else "report_seconds", "must be > 0"
             )
         self.client = client
         self.function = function

@@ -18,6 +18,7 @@ from sqlalchemy.exc import DBAPIError, OperationalError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from drivetune.engine.errors import EngineError
+from drivetune.errors import FieldError
 from drivetune.export.errors import ExportError
 from drivetune.jobs.errors import (
     BenchStudyNotFound,
@@ -29,12 +30,12 @@ from drivetune.jobs.errors import (
     RunNotFound,
     StudyNotFound,
 )
+from drivetune.jobs.submission import InvalidSubmission
 from drivetune.optimizers.errors import OptimizerError
 from drivetune.service.api.compute import ClientGone, ComputeCrashed, PoolBusy
 from drivetune.service.api.schemas.common import PROBLEM_MEDIA_TYPE, status_title
 from drivetune.service.api.simulation import SimulationTooLarge
 from drivetune.service.queries.pagination import InvalidCursor
-from drivetune.service.submission import InvalidSubmission
 
 log = logging.getLogger(__name__)
 
@@ -160,8 +161,15 @@ def _on_validation(request: Request, exc: ValidationError) -> ProblemJSONRespons
     return problem_response(request, 422, _summary(errors), kind="validation", errors=errors)
 
 
+def _named_field(exc: ValueError) -> list[dict[str, Any]] | None:
+    """The field a :class:`FieldError` names, as the body's ``errors`` (None: it names none)."""
+    if not isinstance(exc, FieldError) or not exc.field:
+        return None
+    return [{"loc": exc.field.split("."), "msg": exc.detail, "type": "value_error"}]
+
+
 def _on_invalid(request: Request, exc: ValueError) -> ProblemJSONResponse:
-    return problem_response(request, 422, str(exc), kind="validation")
+    return problem_response(request, 422, str(exc), kind="validation", errors=_named_field(exc))
 
 
 def _on_not_found(request: Request, exc: LookupError) -> ProblemJSONResponse:
@@ -169,7 +177,9 @@ def _on_not_found(request: Request, exc: LookupError) -> ProblemJSONResponse:
 
 
 def _on_too_large(request: Request, exc: SimulationTooLarge) -> ProblemJSONResponse:
-    return problem_response(request, 422, str(exc), kind="simulation-too-large")
+    return problem_response(
+        request, 422, str(exc), kind="simulation-too-large", errors=_named_field(exc)
+    )
 
 
 def _on_conflict(request: Request, exc: IdempotencyConflict) -> ProblemJSONResponse:
@@ -269,6 +279,7 @@ HANDLERS: tuple[tuple[type[Exception], Handler], ...] = (
     (EngineError, _on_invalid),
     (ExportError, _on_invalid),
     (OptimizerError, _on_invalid),
+    (FieldError, _on_invalid),
     (DBAPIError, _on_database),
     (PoolBusy, _on_busy),
     (ComputeCrashed, _on_crashed),

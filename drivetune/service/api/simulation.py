@@ -7,11 +7,12 @@ from typing import Any
 
 import numpy as np
 
+from drivetune.errors import FieldError
 from drivetune.service.api.schemas.simulate import InertiaResponse, SimulateIn, SimulateOut
 
 
-class SimulationTooLarge(ValueError):
-    """The requested simulation exceeds the sample limit."""
+class SimulationTooLarge(FieldError):
+    """The requested simulation exceeds the service's sample limit (its field: ``scenario``)."""
 
 
 def _values(array: np.ndarray, stride: int) -> list[float | None]:
@@ -40,9 +41,10 @@ def check_simulation_size(request: SimulateIn, *, max_samples: int) -> int:
     total = steps * len(request.t2_scales)
     if total > max_samples:
         raise SimulationTooLarge(
-            f"scenario: {steps} samples × {len(request.t2_scales)} inertias = {total} exceeds "
+            "scenario",
+            f"{steps} samples × {len(request.t2_scales)} inertias = {total} exceeds "
             f"{max_samples} (DRIVETUNE_SIMULATE_MAX_SAMPLES); shorten the horizon, raise Ts or "
-            "ask for fewer inertias"
+            "ask for fewer inertias",
         )
     return total
 

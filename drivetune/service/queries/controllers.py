@@ -85,7 +85,7 @@ def run_controller(
         front = run.front or []
         if not 0 <= point < len(front):
             raise InvalidJobArgument(
-                f"point: the run's front has {len(front)} point(s), got {point}", field="point"
+                "point", f"the run's front has {len(front)} point(s), got {point}"
             )
         gains, stable = dict(front[point]["gains"]), None
         source["front_point"] = point

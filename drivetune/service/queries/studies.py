@@ -19,11 +19,10 @@ from sqlalchemy.orm import Session
 
 from drivetune.jobs.errors import StudyNotFound
 from drivetune.jobs.models import TERMINAL_RUN_STATUSES, Run, RunStatus, Study
-from drivetune.jobs.spec import StudySpec
 from drivetune.jobs.studies import EnqueueResult, cancel_study, enqueue_study
+from drivetune.jobs.submission import Submission
 from drivetune.service.queries import AnyRow, AnySelect, Reader
 from drivetune.service.queries.pagination import Page, decode_cursor, page_of
-from drivetune.service.submission import describe_for_submission
 
 
 @dataclass(frozen=True)
@@ -233,22 +232,24 @@ def run_refs(session: Reader, study_id: int, indices: Sequence[int | None]) -> d
 
 def submit_study(
     session: Session,
-    spec: StudySpec,
+    submission: Submission,
     *,
     now: datetime,
     idempotency_key: str | None = None,
 ) -> EnqueueResult:
-    """Store a validated study and its queued runs (see :func:`drivetune.jobs.queue.enqueue_study`).
+    """Store a validated study and its queued runs (:func:`drivetune.jobs.studies.enqueue_study`).
 
     Raises
     ------
     drivetune.jobs.errors.IdempotencyConflict
         When the key was used before with a different request.
-    drivetune.service.submission.InvalidProblem
-        When the engine rejects the problem.
     """
     return enqueue_study(
-        session, spec, now=now, idempotency_key=idempotency_key, describe=describe_for_submission
+        session,
+        submission.spec,
+        now=now,
+        idempotency_key=idempotency_key,
+        info=submission.info,
     )
 
 

@@ -38,8 +38,7 @@ def _problem_objectives(problem: dict[str, Any], where: str) -> tuple[list[str],
     objectives = problem.get("objectives")
     if not objectives:
         raise InvalidJobArgument(
-            f"{where}: its problem names no objectives (a single-objective study has no front)",
-            field=where,
+            where, "its problem names no objectives (a single-objective study has no front)"
         )
     return list(objectives), list(problem["reference_point"])
 

@@ -22,13 +22,13 @@ def robustness_cost(body: RobustnessIn) -> tuple[int, int]:
 
     Raises
     ------
-    drivetune.service.submission.InvalidProblem
+    drivetune.jobs.submission.InvalidProblem
         For a problem a study would refuse (the field named under ``problem.``).
     drivetune.engine.EngineError
         For gains the structure does not take (the gain named).
     """
     from drivetune.engine import Problem, gains_vector
-    from drivetune.service.problem_input import check_problem
+    from drivetune.jobs.problem_input import check_problem
 
     check_problem(body.problem)
     problem = Problem.from_dict(body.problem)

@@ -10,6 +10,7 @@ from sqlalchemy.orm import Session
 from drivetune.jobs.db import utcnow
 from drivetune.jobs.settings import JobSettings
 from drivetune.jobs.spec import StudySpec
+from drivetune.jobs.submission import validate_submission
 from drivetune.service.api import views
 from drivetune.service.api.deps import (
     JobSettingsDep,
@@ -28,7 +29,6 @@ from drivetune.service.api.routes.params import (
 from drivetune.service.api.schemas.common import problem_responses
 from drivetune.service.api.schemas.studies import StudyDetail, StudyPage
 from drivetune.service.queries import Reader, studies
-from drivetune.service.submission import validate_submission
 
 router = APIRouter(prefix="/studies", tags=["studies"])
 

@@ -18,7 +18,10 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from drivetune.service.submission import InvalidProblem, describe_for_submission
+from pydantic import ValidationError
+
+from drivetune.jobs.spec import PROBLEM_OBJECT, first_field_error
+from drivetune.jobs.submission import InvalidProblem, describe_for_submission
 
 __all__ = ["InvalidProblem", "check_problem", "read_problem_file"]
 
@@ -35,26 +38,13 @@ def check_problem(data: Mapping[str, Any]) -> None:
     InvalidProblem
         Naming the offending field, e.g. ``plant.T2n: must be positive, got -1``.
     """
-    from pydantic import ValidationError
-
-    from drivetune.jobs.spec import parse_spec
-
     if not isinstance(data, Mapping):
-        raise InvalidProblem(f"problem: must be an object, got {type(data).__name__}")
+        raise InvalidProblem("problem", f"must be an object, got {type(data).__name__}")
     try:
-        parse_spec(
-            {"problem": dict(data), "optimizer": {"name": "bioa"}, "budget": {"max_evals": 1}},
-            operator_limits=False,
-        )
+        PROBLEM_OBJECT.validate_python(dict(data))
     except ValidationError as exc:
-        problems = [e for e in exc.errors() if e["loc"][:1] == ("problem",)]
-        if problems:
-            first = problems[0]
-            where = ".".join(str(p) for p in first["loc"])
-            message = str(first["msg"]).removeprefix("Value error, ")
-            if not message.startswith(where):
-                message = f"{where}: {message}"
-            raise InvalidProblem(message) from None
+        error = first_field_error(exc, "problem.")
+        raise InvalidProblem(error.field, error.detail) from None
     describe_for_submission(data)
 
 
@@ -69,21 +59,21 @@ def read_problem_file(path: str | os.PathLike[str]) -> dict[str, Any]:
     try:
         text = Path(path).read_text(encoding="utf-8")
     except OSError as exc:
-        raise InvalidProblem(f"cannot read {path}: {exc.strerror or exc}") from None
+        raise InvalidProblem("", f"cannot read {path}: {exc.strerror or exc}") from None
     except UnicodeDecodeError:
-        raise InvalidProblem(f"{path} is not UTF-8 text") from None
+        raise InvalidProblem("", f"{path} is not UTF-8 text") from None
     try:
         data = json.loads(text, parse_constant=_reject_constant)
     except json.JSONDecodeError as exc:
         raise InvalidProblem(
-            f"{path} is not valid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})"
+            "", f"{path} is not valid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})"
         ) from None
     except ValueError as exc:
-        raise InvalidProblem(f"{path}: {exc}") from None
+        raise InvalidProblem(str(path), str(exc)) from None
     if not isinstance(data, dict):
-        raise InvalidProblem(f"{path} must hold a JSON object, got {type(data).__name__}")
+        raise InvalidProblem("", f"{path} must hold a JSON object, got {type(data).__name__}")
     try:
         check_problem(data)
     except InvalidProblem as exc:
-        raise InvalidProblem(f"{path}: {exc}") from None
+        raise InvalidProblem(str(path), str(exc)) from None
     return data

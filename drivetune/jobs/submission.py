@@ -9,28 +9,28 @@ study is enqueued, through :func:`describe_for_submission`.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 from drivetune.errors import FieldError
+from drivetune.jobs.errors import JobsError
 from drivetune.jobs.problems import ProblemInfo, describe_problem, optimizer_mismatch
 from drivetune.jobs.settings import JobSettings
 from drivetune.jobs.spec import StudySpec, parse_spec
 from drivetune.optimizers import REGISTRY, OptimizerError, get_optimizer
 
 
-class InvalidSubmission(ValueError):
-    """A study the service refuses; the message names the offending field."""
-
-
-def _located(prefix: str, exc: Exception) -> str:
-    """``exc``'s message with its field (:attr:`FieldError.field`) under ``prefix``."""
-    if isinstance(exc, FieldError) and exc.field:
-        return f"{prefix}{exc.field}: {exc.detail}"
-    return f"{prefix}{exc}"
+class InvalidSubmission(JobsError, FieldError):
+    """A study the jobs layer refuses, naming the offending field (:attr:`field`)."""
 
 
 class InvalidProblem(InvalidSubmission):
     """The engine refused the study's problem."""
+
+
+def _field_and_detail(exc: Exception) -> tuple[str, str]:
+    """The field and detail of a refusal (a ``TypeError`` names no field)."""
+    return (exc.field, exc.detail) if isinstance(exc, FieldError) else ("", str(exc))
 
 
 def find_nul(value: Any, where: str = "body") -> str | None:
@@ -54,8 +54,18 @@ def find_nul(value: Any, where: str = "body") -> str | None:
     return None
 
 
-def validate_submission(spec: StudySpec, settings: JobSettings) -> StudySpec:
-    """Return the spec re-validated against ``settings``; raise naming the bad field.
+@dataclass(frozen=True)
+class Submission:
+    """A study validated once at the edge: the spec, and its problem as the engine described
+    it (canonical form, hash, bounds, cost), handed down to store or run it."""
+
+    spec: StudySpec
+    info: ProblemInfo
+
+
+def validate_submission(spec: StudySpec | Mapping[str, Any], settings: JobSettings) -> Submission:
+    """Return the spec re-validated against ``settings`` with its described problem; raise
+    naming the bad field.
 
     Raises
     ------
@@ -70,32 +80,30 @@ def validate_submission(spec: StudySpec, settings: JobSettings) -> StudySpec:
     data = checked.to_json_dict()
     nul = find_nul(data)
     if nul is not None:
-        raise InvalidSubmission(f"{nul}: must not contain NUL characters")
+        raise InvalidSubmission(nul, "must not contain NUL characters")
     try:
         optimizer = get_optimizer(checked.optimizer.name)
     except OptimizerError:
         raise InvalidSubmission(
-            f"optimizer.name: unknown optimiser {checked.optimizer.name!r}; "
-            f"known: {', '.join(REGISTRY)}"
+            "optimizer.name",
+            f"unknown optimiser {checked.optimizer.name!r}; known: {', '.join(REGISTRY)}",
         ) from None
     try:
         config = optimizer.config_class.parse(dict(checked.optimizer.config))
     except (OptimizerError, TypeError) as exc:
         whole = isinstance(exc, OptimizerError) and exc.field == "config"
-        raise InvalidSubmission(
-            _located("optimizer." if whole else "optimizer.config.", exc)
-        ) from None
-    if checked.budget.max_evals < config.initial_evaluations:
-        raise InvalidSubmission(
-            f"budget.max_evals: {checked.budget.max_evals} is smaller than one population of "
-            f"{optimizer.name} ({config.population_field}={config.initial_evaluations})"
-        )
+        error = InvalidSubmission(*_field_and_detail(exc))
+        raise error.located("optimizer." if whole else "optimizer.config.") from None
+    try:  # the optimiser owns the rule
+        config.check_budget(checked.budget.max_evals)
+    except OptimizerError as exc:
+        raise InvalidSubmission(exc.field, exc.detail).located("budget.") from None
     info = describe_for_submission(checked.problem)
     mismatch = optimizer_mismatch(optimizer.name, optimizer.multi_objective, info.objectives)
     if mismatch is not None:
-        raise InvalidSubmission(mismatch)
+        raise InvalidSubmission(*mismatch)
     check_samples(checked, info, settings)
-    return checked
+    return Submission(checked, info)
 
 
 def check_samples(spec: StudySpec, info: ProblemInfo, settings: JobSettings) -> None:
@@ -104,10 +112,11 @@ def check_samples(spec: StudySpec, info: ProblemInfo, settings: JobSettings) -> 
     total = spec.runs * per_run
     if total > settings.max_total_samples:
         raise InvalidSubmission(
+            "runs",
             f"runs × budget.max_evals × samples per evaluation = {spec.runs} × "
             f"{spec.budget.max_evals} × {info.samples_per_evaluation} = {total} simulated "
             f"samples exceeds {settings.max_total_samples} (DRIVETUNE_MAX_TOTAL_SAMPLES); "
-            "shorten the horizon, raise Ts or lower the budget"
+            "shorten the horizon, raise Ts or lower the budget",
         )
 
 
@@ -116,4 +125,4 @@ def describe_for_submission(problem: Mapping[str, Any]) -> ProblemInfo:
     try:
         return describe_problem(problem)
     except (TypeError, ValueError) as exc:
-        raise InvalidProblem(_located("problem.", exc)) from None
+        raise InvalidProblem(*_field_and_detail(exc)).located("problem.") from None
