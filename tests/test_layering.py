@@ -80,8 +80,16 @@ def imported_packages(path: Path) -> set[str]:
     return found
 
 
+#: The CLI modules that may import ``drivetune.service``: ``serve`` starts the web application.
+#: Every other command is a front end over jobs, reports, export and the engine, as the API is.
+CLI_INTO_SERVICE = frozenset({"serve_cmds.py"})
+
+
 def violations() -> list[str]:
     broken = []
+    for path in sorted((PACKAGE / "cli").rglob("*.py")):
+        if path.name not in CLI_INTO_SERVICE and "service" in imported_packages(path):
+            broken.append(f"{path.relative_to(ROOT)} imports drivetune.service")
     for package, forbidden in sorted(FORBIDDEN.items()):
         for path in sorted((PACKAGE / package).rglob("*.py")):
             for target in sorted(imported_packages(path) & forbidden):

@@ -54,7 +54,7 @@ def _from_gains(args: argparse.Namespace) -> ControllerDescription:
 def _from_study(args: argparse.Namespace) -> ControllerDescription:
     from drivetune.jobs.db import make_engine, read_session
     from drivetune.jobs.errors import RunNotFound, StudyNotFound
-    from drivetune.service.queries.controllers import (
+    from drivetune.jobs.stored_controllers import (
         RunNotFinished,
         run_controller,
         study_run_by_number,

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from drivetune.jobs.errors import InvalidJobArgument
 from drivetune.jobs.seeds import run_rng, run_seed, run_seed_sequence
 from drivetune.jobs.selection import Candidate, feedback_size, near_best, select_preferred_run
 from drivetune.jobs.summary import study_summary, summarize_fitness
@@ -127,5 +128,6 @@ def test_run_seeds_follow_seedsequence_spawn() -> None:
     seeds = {run_seed(42, 12, i) for i in range(12)}
     assert len(seeds) == 12 and all(0 <= s < 2**63 for s in seeds)
     assert run_seed(42, 12, 3) == run_seed(42, 5, 3)  # a run's stream does not depend on N
-    with pytest.raises(ValueError, match="run index"):
+    with pytest.raises(InvalidJobArgument, match="run_index: must be in") as caught:
         run_seed(42, 12, 12)
+    assert caught.value.field == "run_index"

@@ -87,20 +87,6 @@ def read_study(session: Reader, study_id: int) -> AnyRow:
     return row
 
 
-def get_study(session: Session, study_id: int) -> Study:
-    """Return study ``study_id``.
-
-    Raises
-    ------
-    StudyNotFound
-        When there is no such study.
-    """
-    study = session.get(Study, study_id)
-    if study is None:
-        raise StudyNotFound(f"study {study_id} does not exist")
-    return study
-
-
 _STUDIES_BY_ID: AnySelect = select(
     Study.id, Study.name, Study.status, Study.structure, Study.optimizer, Study.problem_hash
 ).where(Study.id.in_(bindparam("ids", expanding=True)))
@@ -204,15 +190,6 @@ def study_progress(session: Reader, studies: Sequence[Any]) -> dict[int, StudyPr
         )
         for s in studies
     }
-
-
-def runs_by_index(session: Session, study_id: int, indices: Sequence[int | None]) -> dict[int, Run]:
-    """Return the runs of a study with the given indices (None entries ignored), by index."""
-    wanted = sorted({i for i in indices if i is not None})
-    if not wanted:
-        return {}
-    query = select(Run).where(Run.study_id == study_id, Run.index.in_(wanted))
-    return {run.index: run for run in session.execute(query).scalars()}
 
 
 _RUN_REFS: AnySelect = select(

@@ -19,11 +19,11 @@ from drivetune.engine.parameters import FIELD_RANGES
 from drivetune.export import FMU_FILE, render
 from drivetune.export.archive import zip_files
 from drivetune.export.render_c import HEADER, SOURCE
+from drivetune.jobs.stored_controllers import RunNotFinished, run_controller, study_run
 from drivetune.service.api.deps import SessionDep
 from drivetune.service.api.errors import ApiProblem
 from drivetune.service.api.routes.params import RunId, StudyId
 from drivetune.service.api.schemas.common import problem_responses
-from drivetune.service.queries.controllers import RunNotFinished, run_controller, study_run
 
 router = APIRouter(tags=["runs"])
 

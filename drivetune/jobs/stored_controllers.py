@@ -1,23 +1,48 @@
 """The controller of a stored run: its study's problem and the run's gains, described for export.
 
-Shared by the HTTP route (``/studies/{id}/runs/{run_id}/controller``) and ``drivetune export
---study``: both find the run here and hand it to :func:`drivetune.export.describe_controller`.
+The one read behind the HTTP route (``/studies/{id}/runs/{run_id}/controller``) and
+``drivetune export --study``: both find the run here and hand it to
+:func:`drivetune.export.describe_controller`.
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from drivetune.engine.parameters import ObserverDiscretisation
 from drivetune.export import ControllerDescription, describe_controller
-from drivetune.jobs.errors import InvalidJobArgument, RunNotFound
+from drivetune.jobs.errors import InvalidJobArgument, JobsError, RunNotFound, StudyNotFound
 from drivetune.jobs.models import Run, RunStatus, Study
-from drivetune.service.queries.studies import get_study, runs_by_index
 
 
-class RunNotFinished(Exception):
+class RunNotFinished(JobsError):
     """The run has no gains yet (queued, running, failed, …): there is nothing to export."""
+
+
+def get_study(session: Session, study_id: int) -> Study:
+    """Return study ``study_id``.
+
+    Raises
+    ------
+    StudyNotFound
+        When there is no such study.
+    """
+    study = session.get(Study, study_id)
+    if study is None:
+        raise StudyNotFound(f"study {study_id} does not exist")
+    return study
+
+
+def runs_by_index(session: Session, study_id: int, indices: Sequence[int | None]) -> dict[int, Run]:
+    """Return the runs of a study with the given indices (None entries ignored), by index."""
+    wanted = sorted({i for i in indices if i is not None})
+    if not wanted:
+        return {}
+    query = select(Run).where(Run.study_id == study_id, Run.index.in_(wanted))
+    return {run.index: run for run in session.execute(query).scalars()}
 
 
 def study_run(session: Session, study_id: int, run_id: int) -> tuple[Study, Run]:
