@@ -91,6 +91,8 @@ class JobSettings(BaseSettings):
     max_total_evals: int = Field(default=10_000_000, ge=1, le=HARD_MAX_TOTAL_EVALS)
     max_total_samples: int = Field(default=80_000_000_000, ge=1, le=HARD_MAX_TOTAL_SAMPLES)
 
+    # A pydantic validator raises ValueError (pydantic's protocol; the ValidationError carries
+    # the field's location as data), so the spec's and the settings' validators do too.
     @model_validator(mode="after")
     def _heartbeat_inside_lease(self) -> JobSettings:
         if self.heartbeat_seconds >= self.lease_seconds:

@@ -145,6 +145,8 @@ class BudgetSpec(BaseModel):
 
     max_evals: Annotated[int, Field(ge=1, le=HARD_MAX_EVALS, strict=True)]
 
+    # The spec's validators raise ValueError, pydantic's protocol: the ValidationError carries
+    # the field's location as data (loc), which the API's errors[] and the CLI report.
     @field_validator("max_evals")
     @classmethod
     def _within_operator_limit(cls, value: int, info: ValidationInfo) -> int:
