@@ -56,3 +56,40 @@ def test_jobs_argument_checks_raise_the_jobs_error_naming_the_field() -> None:
     with pytest.raises(InvalidJobArgument) as concurrency:
         start_worker_processes("sqlite://", 0)
     assert concurrency.value.field == "concurrency"
+
+
+def test_a_field_error_is_built_from_its_field_and_detail() -> None:
+    error = EngineError("plant.T1", "must be > 0, got -1")
+    assert (error.field, error.detail, str(error)) == (
+        "plant.T1",
+        "must be > 0, got -1",
+        "plant.T1: must be > 0, got -1",
+    )
+    assert str(EngineError("", "the input as a whole")) == "the input as a whole"
+
+
+def test_located_returns_a_new_error_of_the_same_class_under_the_prefix() -> None:
+    error = EngineError("plant.T1", "must be > 0, got -1")
+    moved = error.located("problem.")
+    assert type(moved) is EngineError and moved is not error
+    assert (moved.field, moved.detail) == ("problem.plant.T1", error.detail)
+    assert str(moved) == "problem.plant.T1: must be > 0, got -1"
+    assert error.field == "plant.T1"  # the original is left as it was
+    assert OptimizerError("", "bad").located("optimizer.").field == "optimizer"
+
+
+def test_a_field_error_survives_pickling_with_its_data() -> None:
+    import pickle
+
+    error = InvalidJobArgument("owner", "must be 1 to 200 characters long")
+    copy = pickle.loads(pickle.dumps(error))
+    assert type(copy) is InvalidJobArgument
+    assert (copy.field, copy.detail, str(copy)) == (error.field, error.detail, str(error))
+
+
+def test_submission_and_simulation_limits_are_field_errors_of_their_layer() -> None:
+    from drivetune.jobs.submission import InvalidProblem, InvalidSubmission
+
+    assert issubclass(InvalidSubmission, JobsError) and issubclass(InvalidSubmission, FieldError)
+    assert issubclass(InvalidProblem, InvalidSubmission)
+    assert issubclass(SimulationTooLarge, FieldError)

@@ -37,7 +37,7 @@ from drivetune.jobs.runner import (
 from drivetune.jobs.settings import get_settings
 from drivetune.jobs.signals import install_signal_handlers, restore_signal_handlers
 from drivetune.jobs.spec import parse_spec
-from drivetune.jobs.submission import Submission, validate_submission
+from drivetune.jobs.submission import InvalidProblem, Submission, validate_submission
 from drivetune.jobs.supervisor import run_workers
 from drivetune.jobs.worker import (
     Worker,
@@ -146,8 +146,9 @@ def _cmd_migrate(args: argparse.Namespace) -> int:
 
 
 def tune_submission(args: argparse.Namespace) -> Submission:
-    """Build and validate the study of ``drivetune tune`` from its arguments."""
-    structure, problem = structure_of(args)
+    """Build and validate the study of ``drivetune tune`` from its arguments; the engine
+    describes its problem once, in :func:`validate_submission`."""
+    structure, problem = structure_of(args, describe=False)
     spec = parse_spec(
         {
             "problem": problem if problem is not None else {"structure": structure},
@@ -161,7 +162,12 @@ def tune_submission(args: argparse.Namespace) -> Submission:
             "name": args.name,
         }
     )
-    return validate_submission(spec, get_settings())
+    try:
+        return validate_submission(spec, get_settings())
+    except InvalidProblem as exc:
+        if args.problem is None:
+            raise
+        raise CliError(f"--problem: {args.problem}: {exc}") from None
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:

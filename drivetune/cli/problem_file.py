@@ -31,8 +31,9 @@ def add_problem_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--problem", metavar="FILE.json", help=HELP)
 
 
-def load_problem(path: str) -> dict[str, Any]:
-    """Read and validate a problem file; return the problem object as written.
+def load_problem(path: str, *, describe: bool = True) -> dict[str, Any]:
+    """Read and validate a problem file; return the problem object as written (``describe``:
+    see :func:`~drivetune.jobs.problem_input.check_problem`).
 
     Raises
     ------
@@ -42,17 +43,19 @@ def load_problem(path: str) -> dict[str, Any]:
     from drivetune.jobs.problem_input import InvalidProblem, read_problem_file
 
     try:
-        return read_problem_file(path)
+        return read_problem_file(path, describe=describe)
     except InvalidProblem as exc:
         raise CliError(f"--problem: {exc}") from None
 
 
-def structure_of(args: argparse.Namespace) -> tuple[int, dict[str, Any] | None]:
+def structure_of(
+    args: argparse.Namespace, *, describe: bool = True
+) -> tuple[int, dict[str, Any] | None]:
     """Resolve ``--structure`` and ``--problem``: the structure and the problem (if a file).
 
-    One of them is needed; given both, they must agree.
+    One of them is needed; given both, they must agree (``describe``: see :func:`load_problem`).
     """
-    problem = load_problem(args.problem) if args.problem is not None else None
+    problem = load_problem(args.problem, describe=describe) if args.problem is not None else None
     if problem is None:
         if args.structure is None:
             raise CliError("give --structure or --problem FILE.json")

@@ -30,8 +30,11 @@ def _reject_constant(name: str) -> float:
     raise ValueError(f"{name} is not allowed (JSON numbers must be finite)")
 
 
-def check_problem(data: Mapping[str, Any]) -> None:
+def check_problem(data: Mapping[str, Any], *, describe: bool = True) -> None:
     """Validate a problem object as ``POST /api/v1/studies`` validates a study's ``problem``.
+
+    ``describe=False`` checks the spec's rules only, for a caller whose
+    :func:`~drivetune.jobs.submission.validate_submission` has the engine describe it next.
 
     Raises
     ------
@@ -45,11 +48,13 @@ def check_problem(data: Mapping[str, Any]) -> None:
     except ValidationError as exc:
         error = first_field_error(exc, "problem.")
         raise InvalidProblem(error.field, error.detail) from None
-    describe_for_submission(data)
+    if describe:
+        describe_for_submission(data)
 
 
-def read_problem_file(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """Read a problem file (one JSON object), check it, and return the object as written.
+def read_problem_file(path: str | os.PathLike[str], *, describe: bool = True) -> dict[str, Any]:
+    """Read a problem file (one JSON object), check it (:func:`check_problem`, passing
+    ``describe``), and return the object as written.
 
     Raises
     ------
@@ -73,7 +78,7 @@ def read_problem_file(path: str | os.PathLike[str]) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise InvalidProblem("", f"{path} must hold a JSON object, got {type(data).__name__}")
     try:
-        check_problem(data)
+        check_problem(data, describe=describe)
     except InvalidProblem as exc:
         raise InvalidProblem(str(path), str(exc)) from None
     return data

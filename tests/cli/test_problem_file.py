@@ -10,6 +10,7 @@ import pytest
 from drivetune.engine import Problem
 from drivetune.jobs.submission import InvalidProblem, describe_for_submission
 from tests.helpers.cli import run_cli
+from tests.helpers.descriptions import counting_descriptions
 from tests.helpers.engine import score_gains
 
 S3_GAINS = "kp=30,ki=142.17,k1=-0.5,k7=0.00487,td=0.1476"
@@ -159,3 +160,14 @@ def test_the_issue_command_repeats_bit_identically(capsys, optimizer: str) -> No
     second = run_cli(capsys, *argv)
     assert first[0] == 0 and first[1] == second[1]
     assert len(json.loads(first[1])["runs"]) == 12
+
+
+def test_tune_on_a_file_describes_its_problem_once(
+    capsys, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    calls = counting_descriptions(monkeypatch)
+    path = write(tmp_path, {"structure": 1, "bounds": {"kp": [10, 20], "ki": [100, 120]}})
+    args = ["tune", "--problem", path, "--optimizer", "cmaes", "--runs", "2", "--budget", "64"]
+    code, _, err = run_cli(capsys, *args, "--json")
+    assert code == 0, err
+    assert len(calls) == 1

@@ -21,6 +21,7 @@ from drivetune.optimizers import REGISTRY, OptimizerError, get_optimizer
 from drivetune.service.api import create_app
 from drivetune.service.settings import ServiceSettings
 from tests.helpers.cli import run_cli
+from tests.helpers.descriptions import counting_descriptions
 from tests.helpers.service import API, assert_problem
 
 #: A short experiment (0.1 s) every problem field's value is tried on, with a rated speed so
@@ -154,3 +155,12 @@ def test_tune_refuses_the_values_the_engine_refuses_in_one_line_naming_the_field
         code, out, err = run_cli(capsys, "tune", "--budget", "50", "--problem", str(path))
         assert code == 2 and out == "", (key, value, err)
         assert err.strip() == f"drivetune tune: error: --problem: {path}: problem.{refusal}"
+
+
+def test_a_submitted_study_has_its_problem_described_once(
+    client: TestClient, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    calls = counting_descriptions(monkeypatch)
+    answer = client.post(f"{API}/studies", json=study({"structure": 3, "plant": {"T2n": 0.5}}))
+    assert answer.status_code == 202, answer.text
+    assert len(calls) == 1
