@@ -16,10 +16,7 @@ from fastapi.testclient import TestClient
 from drivetune.engine import EngineError
 from drivetune.engine.parameters import FIELD_RANGES, INTEGER_FIELDS
 from drivetune.engine.problem import Problem
-from drivetune.jobs.settings import JobSettings
-from drivetune.optimizers import REGISTRY, OptimizerError, get_optimizer
-from drivetune.service.api import create_app
-from drivetune.service.settings import ServiceSettings
+from drivetune.optimizers import MAX_POPULATION, REGISTRY, OptimizerError, get_optimizer
 from tests.helpers.cli import run_cli
 from tests.helpers.descriptions import counting_descriptions
 from tests.helpers.service import API, assert_problem
@@ -58,11 +55,15 @@ def engine_refusal(problem: dict[str, Any]) -> EngineError | None:
     return None
 
 
-def study(problem: dict[str, Any], optimizer: str = "pso", **config: Any) -> dict[str, Any]:
+def study(
+    problem: dict[str, Any], optimizer: str = "pso", budget: int = 100, **config: Any
+) -> dict[str, Any]:
+    """One run; the budget keeps every accepted study under the service tests' sample limit
+    (``max_total_samples``, the jobs layer's own rule, which no engine field reaches here)."""
     return {
         "problem": problem,
         "optimizer": {"name": optimizer, "config": config},
-        "budget": {"max_evals": 100_000},
+        "budget": {"max_evals": budget},
         "runs": 1,
     }
 
@@ -96,15 +97,6 @@ def optimizer_refusal(optimizer: str, key: str, value: Any) -> OptimizerError | 
     return None
 
 
-@pytest.fixture(scope="module")
-def client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
-    url = f"sqlite:///{tmp_path_factory.mktemp('studies') / 'api.sqlite'}"
-    settings = ServiceSettings(api_token=None)
-    app = create_app(url, job_settings=JobSettings(), service_settings=settings)
-    with TestClient(app, raise_server_exceptions=False) as test_client:
-        yield test_client
-
-
 @pytest.mark.parametrize("key", PROBLEM_FIELDS)
 def test_a_study_and_the_engine_accept_and_refuse_the_same_problem_values(
     client: TestClient, key: str
@@ -126,11 +118,13 @@ def test_a_study_and_the_engine_accept_and_refuse_the_same_problem_values(
 def test_a_study_and_the_optimiser_accept_and_refuse_the_same_config_values(
     client: TestClient, optimizer: str
 ) -> None:
-    problem: dict[str, Any] = {"structure": 1}
+    problem: dict[str, Any] = {"structure": 1, **BASE}
     if get_optimizer(optimizer).multi_objective:
-        problem["objectives"] = ["J", "aggregate"]
+        problem["objectives"] = ["J", "torque_peak"]
+    budget = MAX_POPULATION  # at least any population a config may have
     for key, value in config_candidates(optimizer):
-        answer = client.post(f"{API}/studies", json=study(problem, optimizer, **{key: value}))
+        request = study(problem, optimizer, budget, **{key: value})
+        answer = client.post(f"{API}/studies", json=request)
         refusal = optimizer_refusal(optimizer, key, value)
         if refusal is None:
             assert answer.status_code == 202, (optimizer, key, value, answer.text)
