@@ -31,6 +31,7 @@ from drivetune.engine import (
     stability_sweep,
 )
 from drivetune.engine.paper import SELECTED_RUN, TABLE1
+from drivetune.engine.parameters import STRUCTURES, STRUCTURES_TEXT
 from drivetune.jobs.threads import MAX_ENGINE_THREADS, engine_threads
 
 
@@ -64,9 +65,9 @@ def _structure(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"must be 1, 2 or 3, got {text!r}") from None
-    if value not in GAIN_NAMES:
-        raise argparse.ArgumentTypeError(f"must be 1, 2 or 3, got {text!r}")
+        raise argparse.ArgumentTypeError(f"must be {STRUCTURES_TEXT}, got {text!r}") from None
+    if value not in STRUCTURES:
+        raise argparse.ArgumentTypeError(f"must be {STRUCTURES_TEXT}, got {text!r}")
     return value
 
 
@@ -334,7 +335,7 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     return 0
 
 
-_STRUCTURE_HELP = "control structure 1, 2 or 3 (needed unless --problem gives it)"
+_STRUCTURE_HELP = f"control structure {STRUCTURES_TEXT} (needed unless --problem gives it)"
 
 
 def grid_axis(text: str) -> tuple[float, ...]:

@@ -17,6 +17,7 @@ from pathlib import Path
 from drivetune.cli import CliError
 from drivetune.cli.arguments import integer_in
 from drivetune.cli.engine_cmds import parse_gains
+from drivetune.engine.parameters import STRUCTURES
 from drivetune.export import FMU_FILE, FORMATS, REALS, ControllerDescription, render
 from drivetune.export.archive import zip_files
 
@@ -136,7 +137,7 @@ def _verify(description: ControllerDescription, args: argparse.Namespace) -> int
 
 def add_controller_arguments(p: argparse.ArgumentParser) -> None:
     """The gains (``--structure --gains`` or ``--study [--run]``), ``--ts`` and ``--observer``."""
-    p.add_argument("--structure", type=int, choices=(1, 2, 3), help="with --gains")
+    p.add_argument("--structure", type=int, choices=STRUCTURES, help="with --gains")
     p.add_argument("--gains", help="e.g. kp=30,ki=155.1082,k1=0.1748,k4=0.00057")
     p.add_argument(
         "--delay",

@@ -11,6 +11,7 @@ from sqlalchemy.orm import selectinload
 
 from drivetune.cli import CliError
 from drivetune.cli.engine_cmds import parse_gains
+from drivetune.engine.parameters import STRUCTURES
 from drivetune.jobs.db import make_engine, read_session
 from drivetune.jobs.models import Run, RunStatus, Study
 from drivetune.reports.figures import RunFigureData, StudyFigureData, gain_figures, study_figures
@@ -73,7 +74,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     p = subparsers.add_parser("figures", help="the paper's figures as PNG and SVG files")
     p.add_argument("--study", type=int, help="a stored study's id")
     p.add_argument("--db", help="database URL (default: DRIVETUNE_DATABASE_URL)")
-    p.add_argument("--structure", type=int, choices=(1, 2, 3))
+    p.add_argument("--structure", type=int, choices=STRUCTURES)
     p.add_argument("--gains", help="e.g. kp=30,ki=155.1082,k1=0.1748,k4=0.00057")
     p.add_argument("--out", default="figures", help="output directory")
     p.set_defaults(handler=_cmd_figures)

@@ -21,6 +21,7 @@ from drivetune.cli import CliError
 from drivetune.cli.arguments import integer_in
 from drivetune.cli.output import emit_json, format_table
 from drivetune.cli.problem_file import add_problem_argument, structure_of
+from drivetune.engine.parameters import STRUCTURES
 from drivetune.jobs import migrate
 from drivetune.jobs.db import make_engine, read_session
 from drivetune.jobs.executors import EXECUTORS, load_dask
@@ -94,7 +95,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     p.add_argument(
         "--structure",
         type=int,
-        choices=(1, 2, 3),
+        choices=STRUCTURES,
         help="control structure (needed unless --problem gives it)",
     )
     add_problem_argument(p)

@@ -15,6 +15,7 @@ from tqdm import tqdm
 from drivetune.cli import CliError
 from drivetune.cli.arguments import finite_number, integer_in
 from drivetune.cli.output import emit_json, format_table
+from drivetune.engine.parameters import STRUCTURES
 from drivetune.jobs.models import RunStatus, StudyStatus
 
 DEFAULT_SERVER = "http://127.0.0.1:8000"
@@ -336,7 +337,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "paper's algorithm, is the default.",
     )
     p.add_argument("--spec", help="JSON file with the whole study spec")
-    p.add_argument("--structure", type=int, choices=(1, 2, 3))
+    p.add_argument("--structure", type=int, choices=STRUCTURES)
     p.add_argument(
         "--optimizer",
         default="bioa",
@@ -365,14 +366,14 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 
     p = commands.add_parser("list", help="list studies, newest first")
     p.add_argument("--status", choices=tuple(s.value for s in StudyStatus))
-    p.add_argument("--structure", type=int, choices=(1, 2, 3))
+    p.add_argument("--structure", type=int, choices=STRUCTURES)
     p.add_argument("--optimizer")
     p.add_argument("--limit", type=_positive, default=50)
     _common(p)
     p.set_defaults(handler=_cmd_list)
 
     p = commands.add_parser("leaderboard", help="best runs across studies of one problem")
-    p.add_argument("--structure", type=int, choices=(1, 2, 3), required=True)
+    p.add_argument("--structure", type=int, choices=STRUCTURES, required=True)
     p.add_argument("--problem", help="problem hash (default: the paper's problem)")
     p.add_argument("--optimizer")
     p.add_argument("--limit", type=_positive, default=20)

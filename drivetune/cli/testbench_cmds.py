@@ -14,6 +14,7 @@ from drivetune.cli import CliError
 from drivetune.cli.arguments import integer_in
 from drivetune.cli.output import emit_json
 from drivetune.cli.study_cmds import _call, _common
+from drivetune.engine.parameters import STRUCTURES
 
 _positive = integer_in(1)
 
@@ -130,7 +131,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     )
     p = commands.add_parser("create", help="create a bench study (prints its bench token once)")
     p.add_argument("--spec", help="JSON file with the whole creation body")
-    p.add_argument("--structure", type=int, choices=(1, 2, 3))
+    p.add_argument("--structure", type=int, choices=STRUCTURES)
     p.add_argument("--ts", type=float, default=0.5e-3, help="sample time (s), default 0.5 ms")
     p.add_argument("--horizon", type=float, default=2.0, help="experiment length (s)")
     p.add_argument("--wref", type=float, default=1.0, help="speed reference step (p.u.)")

@@ -10,14 +10,22 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass, fields
-from typing import Any, ClassVar, Literal, Self
+from typing import Any, ClassVar, Literal, Self, get_args
 
 from drivetune.engine.errors import EngineError
 
 DelayKind = Literal["lag", "transport"]
 ObserverDiscretisation = Literal["zoh", "euler"]
 
-#: The gains each control structure (eqs. 2-3) has, in the order of a candidate vector.
+#: The control structures (eqs. 2-3), the one statement of which exist: the HTTP schemas take
+#: the type; the CLI's choices, the query limits and :func:`check_structure` its
+#: :data:`STRUCTURES`.
+Structure = Literal[1, 2, 3]
+STRUCTURES: tuple[int, ...] = get_args(Structure)
+#: ``"1, 2 or 3"``, for messages.
+STRUCTURES_TEXT = f"{', '.join(map(str, STRUCTURES[:-1]))} or {STRUCTURES[-1]}"
+
+#: The gains each control structure has, in the order of a candidate vector.
 GAIN_NAMES: dict[int, tuple[str, ...]] = {
     1: ("kp", "ki", "k1", "k4"),
     2: ("kp", "ki", "k1", "k7"),
@@ -49,9 +57,10 @@ GAIN_LIMITS: dict[str, tuple[float, float]] = {
 
 
 def check_structure(structure: Any) -> int:
-    """Return ``structure`` as an int, or raise naming the field if it is not 1, 2 or 3."""
-    if isinstance(structure, bool) or not isinstance(structure, int) or structure not in GAIN_NAMES:
-        raise EngineError("structure", f"must be 1, 2 or 3, got {structure!r}")
+    """Return ``structure`` as an int, or raise naming the field if it is not one of
+    :data:`STRUCTURES`."""
+    if isinstance(structure, bool) or not isinstance(structure, int) or structure not in STRUCTURES:
+        raise EngineError("structure", f"must be {STRUCTURES_TEXT}, got {structure!r}")
     return structure
 
 

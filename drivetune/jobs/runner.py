@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from drivetune.engine.parameters import STRUCTURES
 from drivetune.jobs.chunks import chunked_objective
 from drivetune.jobs.errors import InvalidJobArgument, RunStopped
 from drivetune.jobs.models import RunStatus
@@ -292,7 +293,7 @@ def warm_up() -> None:
     from drivetune.engine.evaluation import evaluate_gains
     from drivetune.engine.problem import Problem
 
-    for structure in (1, 2, 3):
+    for structure in STRUCTURES:
         problem = Problem.from_dict({"structure": structure})
         middle = np.asarray(box_of(problem), dtype=np.float64).mean(axis=1)
         problem.batch_objective(middle[None, :])

@@ -72,6 +72,22 @@ def test_bad_structure(structure):
         Problem.from_dict({"structure": structure})
 
 
+def test_the_structures_are_stated_once_and_every_table_of_them_covers_them() -> None:
+    from drivetune.engine.parameters import (
+        DEFAULT_BOUNDS,
+        GAIN_NAMES,
+        STRUCTURES,
+        STRUCTURES_TEXT,
+        check_structure,
+    )
+
+    assert STRUCTURES == (1, 2, 3) and STRUCTURES_TEXT == "1, 2 or 3"
+    assert tuple(GAIN_NAMES) == STRUCTURES == tuple(DEFAULT_BOUNDS)
+    assert [check_structure(s) for s in STRUCTURES] == list(STRUCTURES)
+    with pytest.raises(EngineError, match=r"^structure: must be 1, 2 or 3, got 4$"):
+        check_structure(4)
+
+
 @pytest.mark.parametrize("scale", [0.0, -1.0, math.nan, math.inf, "big"])
 def test_bad_inertia_scale(scale):
     with raises_naming("t2_scale"):

@@ -21,6 +21,8 @@ from typing import Any
 
 import numpy as np
 
+from drivetune.engine.parameters import STRUCTURES, STRUCTURES_TEXT
+
 log = logging.getLogger(__name__)
 
 DEFAULT_STRUCTURES: tuple[int, ...] = (1, 3)
@@ -108,8 +110,10 @@ class BenchConfig:
 
         object.__setattr__(self, "structures", tuple(int(s) for s in self.structures))
         object.__setattr__(self, "optimizers", tuple(str(o) for o in self.optimizers))
-        if not self.structures or any(s not in (1, 2, 3) for s in self.structures):
-            raise ValueError(f"structures: each must be 1, 2 or 3, got {list(self.structures)}")
+        if not self.structures or any(s not in STRUCTURES for s in self.structures):
+            raise ValueError(
+                f"structures: each must be {STRUCTURES_TEXT}, got {list(self.structures)}"
+            )
         if not self.optimizers:
             raise ValueError("optimizers: at least one is needed")
         unknown = [o for o in self.optimizers if o.partition(":")[0] not in REGISTRY]

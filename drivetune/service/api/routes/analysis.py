@@ -7,6 +7,7 @@ from typing import Annotated
 from fastapi import APIRouter, Query, Request
 from fastapi.responses import Response
 
+from drivetune.engine.parameters import STRUCTURES
 from drivetune.reports.stats import compare_samples
 from drivetune.service.api.deps import in_read_transaction
 from drivetune.service.api.errors import ApiProblem
@@ -36,7 +37,9 @@ MAX_COMPARED = 10
 )
 async def leaderboard(
     request: Request,
-    structure: Annotated[int, Query(ge=1, le=3, description="Control structure.")],
+    structure: Annotated[
+        int, Query(ge=min(STRUCTURES), le=max(STRUCTURES), description="Control structure.")
+    ],
     problem: Annotated[
         str | None,
         Query(

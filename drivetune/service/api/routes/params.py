@@ -6,6 +6,7 @@ from typing import Annotated
 
 from fastapi import Path, Query
 
+from drivetune.engine.parameters import STRUCTURES
 from drivetune.jobs.models import StudyStatus
 
 MAX_ID = 2**31 - 1
@@ -18,7 +19,9 @@ Cursor = Annotated[
     str | None,
     Query(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_-]+$", description="Next page."),
 ]
-StructureFilter = Annotated[int | None, Query(ge=1, le=3, description="Control structure.")]
+StructureFilter = Annotated[
+    int | None, Query(ge=min(STRUCTURES), le=max(STRUCTURES), description="Control structure.")
+]
 OptimizerName = Annotated[
     str | None, Query(min_length=1, max_length=32, pattern=r"^[a-z][a-z0-9_]*$")
 ]

@@ -7,6 +7,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field
 
+from drivetune.engine.parameters import Structure
 from drivetune.service.api.schemas.common import FiniteFloat, Schema
 from drivetune.service.api.schemas.simulate import ObserverIn, Scale
 
@@ -16,7 +17,7 @@ Pole = Annotated[list[float], Field(min_length=2, max_length=2, description="[Re
 class PolesIn(Schema):
     """One gain set and the loop it runs in, swept over load inertias."""
 
-    structure: Literal[1, 2, 3]
+    structure: Structure
     gains: Annotated[
         dict[Annotated[str, Field(max_length=8)], FiniteFloat], Field(min_length=1, max_length=8)
     ]

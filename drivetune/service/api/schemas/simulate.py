@@ -14,6 +14,7 @@ from drivetune.engine.parameters import (
     Observer,
     Plant,
     Scenario,
+    Structure,
 )
 from drivetune.service.api.schemas.common import FiniteFloat, Schema
 
@@ -81,7 +82,7 @@ class ObserverIn(Schema):
 class SimulateIn(Schema):
     """One gain set, simulated at one or more load inertias."""
 
-    structure: Literal[1, 2, 3]
+    structure: Structure
     gains: Annotated[
         dict[Annotated[str, Field(max_length=8)], FiniteFloat], Field(min_length=1, max_length=8)
     ]
