@@ -2,24 +2,31 @@
 
 Every optimiser declares its tunable parameters as a frozen dataclass deriving from
 :class:`OptimizerConfig`, each field made with :func:`option`, which records its description and
-its range. The one base class then gives every configuration the same behaviour:
+its range. The one base class then gives every configuration the same behaviour, all of it from
+one pydantic model of the fields (:meth:`OptimizerConfig.fields_model`, strict, finite numbers,
+the declared limits), the project's one validation mechanism:
 
-- construction type-checks and range-checks every field (``OptimizerError`` naming the field);
+- construction validates every field with that model (``OptimizerError`` naming the field as
+  :attr:`~drivetune.errors.FieldError.field`, the loc of the pydantic error);
 - :meth:`OptimizerConfig.parse` accepts ``None``, an instance or a plain dict, rejecting unknown
   keys by name;
-- :meth:`OptimizerConfig.json_schema` describes the fields (type, default, bounds, description);
-- :meth:`OptimizerConfig.convert_text` turns ``"30"`` into the field's type for the CLI.
+- :meth:`OptimizerConfig.json_schema` is the model's JSON schema, one property per field (type,
+  default, bounds, description);
+- :meth:`OptimizerConfig.convert_text` turns ``"30"`` into the field's JSON type for the CLI.
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
-import math
 import numbers
-import types
+import operator
 import typing
-from collections.abc import Callable, Mapping
-from typing import Any, ClassVar, Literal, Self
+from collections.abc import Mapping
+from typing import Any, ClassVar, Self
+
+import numpy as np
+import pydantic
 
 from drivetune.optimizers.errors import OptimizerError
 
@@ -34,7 +41,23 @@ progress reports and history rows, and a population of 10,000 on the longest hor
 an iteration (:mod:`drivetune.jobs.chunks`). The API answers a larger one 422 and the CLI exits 2,
 naming ``optimizer.config.population`` (``batch_size`` for random search)."""
 
-_JSON_TYPES: dict[type, str] = {bool: "boolean", int: "integer", float: "number", str: "string"}
+#: The Python type pydantic reads a command-line value as, by the field's JSON schema type.
+_TEXT_TYPES: dict[str, type] = {"boolean": bool, "integer": int, "number": float, "string": str}
+
+#: The pydantic error types of a limit, and the option limit each one checks.
+_LIMIT_ERRORS: dict[str, tuple[str, str]] = {
+    "greater_than_equal": ("minimum", ">="),
+    "less_than_equal": ("maximum", "<="),
+    "greater_than": ("exclusiveMinimum", ">"),
+    "less_than": ("exclusiveMaximum", "<"),
+}
+#: The pydantic constraint of each option limit.
+_CONSTRAINTS = {
+    "minimum": "ge",
+    "maximum": "le",
+    "exclusiveMinimum": "gt",
+    "exclusiveMaximum": "lt",
+}
 
 
 def option(
@@ -77,92 +100,54 @@ def option(
     return dataclasses.field(default=default, metadata=metadata)
 
 
-@dataclasses.dataclass(frozen=True)
-class _FieldType:
-    """The declared type of a field, reduced to what validation needs."""
-
-    base: type
-    choices: tuple[str, ...] | None
-    nullable: bool
-
-    @classmethod
-    def of(cls, annotation: Any) -> _FieldType:
-        args = typing.get_args(annotation)
-        if isinstance(annotation, types.UnionType) or typing.get_origin(annotation) is typing.Union:
-            inner = [a for a in args if a is not type(None)]
-            if len(inner) != 1:
-                raise TypeError(f"unsupported config annotation {annotation!r}")
-            return dataclasses.replace(cls.of(inner[0]), nullable=True)
-        if typing.get_origin(annotation) is Literal:
-            if not all(isinstance(a, str) for a in args):
-                raise TypeError(f"only string Literals are supported, not {annotation!r}")
-            return cls(str, tuple(args), False)
-        if annotation in _JSON_TYPES:
-            return cls(annotation, None, False)
-        raise TypeError(f"unsupported config annotation {annotation!r}")
-
-    def coerce(self, name: str, value: Any) -> Any:
-        """Return ``value`` as this type, or raise an error naming ``name``."""
-        if value is None:
-            if self.nullable:
-                return None
-            raise OptimizerError(name, "must not be null")
-        if self.base is bool:
-            ok = isinstance(value, bool)
-        elif self.base is int:
-            ok = isinstance(value, numbers.Integral) and not isinstance(value, bool)
-        elif self.base is float:
-            ok = isinstance(value, numbers.Real) and not isinstance(value, bool)
-        else:
-            ok = isinstance(value, str)
-        if not ok:
-            expected = (
-                "one of " + ", ".join(self.choices) if self.choices else _JSON_TYPES[self.base]
-            )
-            raise OptimizerError(
-                f"{name}", f"expected {expected}, got {type(value).__name__} {value!r}"
-            )
-        value = self.base(value)
-        if self.base is float and not math.isfinite(value):
-            raise OptimizerError(name, f"must be finite, got {value!r}")
-        if self.choices is not None and value not in self.choices:
-            raise OptimizerError(
-                f"{name}", f"expected one of {', '.join(self.choices)}, got {value!r}"
-            )
-        return value
-
-    def from_text(self, name: str, text: str) -> Any:
-        """Convert a command-line string to this type (then :meth:`coerce` checks it)."""
-        text = text.strip()
-        if self.nullable and text.lower() in ("none", "null"):
-            return None
-        try:
-            if self.base is bool:
-                lowered = text.lower()
-                if lowered not in ("true", "false", "1", "0", "yes", "no"):
-                    raise ValueError(text)
-                return lowered in ("true", "1", "yes")
-            return self.base(text)
-        except ValueError:
-            raise OptimizerError(
-                f"{name}", f"cannot read {text!r} as {_JSON_TYPES[self.base]}"
-            ) from None
-
-    def schema(self) -> dict[str, Any]:
-        base_type = _JSON_TYPES[self.base]
-        json_type: str | list[str] = [base_type, "null"] if self.nullable else base_type
-        out: dict[str, Any] = {"type": json_type}
-        if self.choices is not None:
-            out["enum"] = list(self.choices) + ([None] if self.nullable else [])
-        return out
+def _plain_number(value: Any) -> Any:
+    """``value`` as the Python scalar the strict model judges: a numpy scalar as its Python
+    value, another integral or real number (not a bool) as an int or a float."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, numbers.Integral) and not isinstance(value, int):
+        return operator.index(value)
+    if isinstance(value, numbers.Real) and not isinstance(value, int | float):
+        return float(value)
+    return value
 
 
-_LIMIT_CHECKS: dict[str, tuple[Callable[[Any, Any], bool], str]] = {
-    "minimum": (lambda v, b: v >= b, ">="),
-    "maximum": (lambda v, b: v <= b, "<="),
-    "exclusiveMinimum": (lambda v, b: v > b, ">"),
-    "exclusiveMaximum": (lambda v, b: v < b, "<"),
-}
+#: The order of a property's keys in the configuration schema (pydantic sorts them).
+_PROPERTY_KEYS = ("type", "enum", "default", *_CONSTRAINTS, "description")
+
+
+def _property_schema(prop: dict[str, Any]) -> dict[str, Any]:
+    """One field's property of the model's JSON schema, in the configuration schema's form: no
+    title, a nullable field as ``type: [T, "null"]`` (its ``enum`` ending in ``None``), the keys
+    in :data:`_PROPERTY_KEYS`' order."""
+    members = prop.get("anyOf")
+    if members is not None:
+        (inner,) = [m for m in members if m != {"type": "null"}]
+        prop = {**prop, **inner, "type": [inner["type"], "null"]}
+        if "enum" in inner:
+            prop["enum"] = [*inner["enum"], None]
+    return {key: prop[key] for key in _PROPERTY_KEYS if key in prop}
+
+
+def _detail(error: Any, value: Any, prop: dict[str, Any]) -> str:
+    """What is wrong with ``value``, by one pydantic error of its field (``prop``: the field's
+    property of :meth:`OptimizerConfig.json_schema`, its type, choices and limits)."""
+    kind = error["type"]
+    types = prop["type"] if isinstance(prop["type"], list) else [prop["type"]]
+    number = "number" in types
+    if kind in _LIMIT_ERRORS:
+        limit, symbol = _LIMIT_ERRORS[kind]
+        plain = _plain_number(value)
+        return f"must be {symbol} {prop[limit]}, got {float(plain) if number else plain!r}"
+    if kind == "finite_number":
+        return f"must be finite, got {float(value)!r}"
+    if value is None:
+        return "must not be null"
+    choices = [c for c in prop.get("enum", ()) if c is not None]
+    expected = "one of " + ", ".join(choices) if choices else types[0]
+    if kind == "literal_error" and isinstance(value, str):
+        return f"expected {expected}, got {value!r}"
+    return f"expected {expected}, got {type(value).__name__} {value!r}"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -177,14 +162,17 @@ class OptimizerConfig:
     """The field holding the number of candidates of the first batch (the smallest budget)."""
 
     def __post_init__(self) -> None:
-        hints = typing.get_type_hints(type(self))
-        for f in dataclasses.fields(self):
-            value = _FieldType.of(hints[f.name]).coerce(f.name, getattr(self, f.name))
-            for key, bound in f.metadata.get("limits", {}).items():
-                holds, symbol = _LIMIT_CHECKS[key]
-                if value is not None and not holds(value, bound):
-                    raise OptimizerError(f.name, f"must be {symbol} {bound}, got {value!r}")
-            object.__setattr__(self, f.name, value)
+        given = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        model = _fields_model(type(self))
+        try:
+            checked = model.model_validate({k: _plain_number(v) for k, v in given.items()})
+        except pydantic.ValidationError as exc:
+            error = exc.errors()[0]
+            name = str(error["loc"][0])
+            prop = self.json_schema()["properties"][name]
+            raise OptimizerError(name, _detail(error, given[name], prop)) from None
+        for name in given:
+            object.__setattr__(self, name, getattr(checked, name))
         self.check()
 
     def check(self) -> None:
@@ -243,28 +231,72 @@ class OptimizerConfig:
 
     @classmethod
     def convert_text(cls, key: str, text: str) -> Any:
-        """Convert ``text`` to the type of field ``key`` (unknown keys raise, named)."""
-        fields = {f.name: f for f in dataclasses.fields(cls)}
-        if key not in fields:
-            raise OptimizerError("config", f"unknown key {key}; known: {', '.join(sorted(fields))}")
-        return _FieldType.of(typing.get_type_hints(cls)[key]).from_text(key, text)
+        """Convert ``text`` to the JSON type of field ``key`` (unknown keys raise, named); its
+        range and choices are checked when the configuration is built."""
+        properties = cls.json_schema()["properties"]
+        if key not in properties:
+            known = ", ".join(sorted(properties))
+            raise OptimizerError("config", f"unknown key {key}; known: {known}")
+        types = properties[key]["type"]
+        nullable = isinstance(types, list)
+        json_type = types[0] if nullable else types
+        text = text.strip()
+        if nullable and text.lower() in ("none", "null"):
+            return None
+        try:
+            return pydantic.TypeAdapter(_TEXT_TYPES[json_type]).validate_python(text)
+        except pydantic.ValidationError:
+            raise OptimizerError(key, f"cannot read {text!r} as {json_type}") from None
 
     @classmethod
     def json_schema(cls) -> dict[str, Any]:
-        """JSON schema (draft 2020-12) of the configuration: types, defaults, limits, meaning."""
-        hints = typing.get_type_hints(cls)
-        properties: dict[str, Any] = {}
-        for f in dataclasses.fields(cls):
-            prop = _FieldType.of(hints[f.name]).schema()
-            prop["default"] = f.default
-            prop.update(f.metadata.get("limits", {}))
-            prop["description"] = f.metadata.get("description", "")
-            properties[f.name] = prop
-        return {
-            "$schema": "https://json-schema.org/draft/2020-12/schema",
-            "title": f"{cls.__module__.rsplit('.', 1)[-1]}.{cls.__qualname__}",
-            "description": (cls.__doc__ or "").strip().split("\n\n")[0],
-            "type": "object",
-            "properties": properties,
-            "additionalProperties": False,
-        }
+        """JSON schema (draft 2020-12) of the configuration: types, defaults, limits, meaning;
+        the properties are those of :func:`fields_model`'s schema."""
+        return _json_schema(cls)
+
+    @classmethod
+    def fields_model(cls) -> type[pydantic.BaseModel]:
+        """The pydantic model that validates the fields: strict types (an int passes as a float),
+        finite numbers, the limits of :func:`option` (built once per class)."""
+        return _fields_model(cls)
+
+
+#: Each configuration class's fields model and JSON schema, built on first use.
+_MODELS: dict[type[OptimizerConfig], type[pydantic.BaseModel]] = {}
+_SCHEMAS: dict[type[OptimizerConfig], dict[str, Any]] = {}
+
+
+def _fields_model(cls: type[OptimizerConfig]) -> type[pydantic.BaseModel]:
+    if cls in _MODELS:
+        return _MODELS[cls]
+    hints = typing.get_type_hints(cls)
+    fields: dict[str, Any] = {
+        f.name: (
+            hints[f.name],
+            pydantic.Field(
+                f.default,
+                description=f.metadata.get("description", ""),
+                **{_CONSTRAINTS[k]: v for k, v in f.metadata.get("limits", {}).items()},
+            ),
+        )
+        for f in dataclasses.fields(cls)
+    }
+    config = pydantic.ConfigDict(strict=True, allow_inf_nan=False, extra="forbid")
+    model = pydantic.create_model(f"{cls.__qualname__}Fields", __config__=config, **fields)
+    _MODELS[cls] = model
+    return model
+
+
+def _json_schema(cls: type[OptimizerConfig]) -> dict[str, Any]:
+    if cls in _SCHEMAS:
+        return copy.deepcopy(_SCHEMAS[cls])
+    model = _fields_model(cls).model_json_schema()
+    _SCHEMAS[cls] = {
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": f"{cls.__module__.rsplit('.', 1)[-1]}.{cls.__qualname__}",
+        "description": (cls.__doc__ or "").strip().split("\n\n")[0],
+        "type": "object",
+        "properties": {k: _property_schema(v) for k, v in model["properties"].items()},
+        "additionalProperties": False,
+    }
+    return copy.deepcopy(_SCHEMAS[cls])

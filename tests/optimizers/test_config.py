@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
+from typing import Literal
 
 import numpy as np
+import pydantic
 import pytest
 
 from drivetune.optimizers import (
@@ -118,6 +120,26 @@ def test_ints_are_accepted_for_float_fields_and_stored_as_float() -> None:
     config = de.Config(recombination=1)
     assert config.recombination == 1.0 and isinstance(config.recombination, float)
     assert isinstance(bioa.Config(population=np.int64(12)).population, int)
+    assert isinstance(de.Config(recombination=np.float32(0.5)).recombination, float)
+    with pytest.raises(OptimizerError, match="^recombination: expected number, got bool"):
+        de.Config(recombination=np.True_)
+
+
+def test_the_fields_are_validated_by_one_pydantic_model_whose_schema_is_the_configs() -> None:
+    model = pso.Config.fields_model()
+    assert issubclass(model, pydantic.BaseModel) and model is pso.Config.fields_model()
+    properties = pso.Config.json_schema()["properties"]
+    assert list(properties) == list(model.model_json_schema()["properties"])
+    assert properties["population"] == {
+        "type": "integer",
+        "default": 30,
+        "minimum": 2,
+        "maximum": MAX_POPULATION,
+        "description": "Swarm size (particles evaluated per iteration).",
+    }
+    with pytest.raises(OptimizerError) as caught:
+        pso.Config(velocity_clamp=0.0)
+    assert (caught.value.field, caught.value.detail) == ("velocity_clamp", "must be > 0.0, got 0.0")
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -211,12 +233,26 @@ class TestConfigOverrides:
         class Flagged(OptimizerConfig):
             population: int = option(3, "size", minimum=1)
             flag: bool = option(False, "a switch")
+            mode: Literal["a", "b"] | None = option(None, "a mode")
 
         assert Flagged.convert_text("flag", "yes") is True
         assert Flagged.convert_text("flag", "0") is False
+        assert Flagged.convert_text("flag", "on") is True  # pydantic's reading of a boolean
         with pytest.raises(OptimizerError, match="^flag: cannot read 'maybe'"):
             Flagged.convert_text("flag", "maybe")
-        assert Flagged.json_schema()["properties"]["flag"]["type"] == "boolean"
+        properties = Flagged.json_schema()["properties"]
+        assert properties["flag"]["type"] == "boolean"
+        assert properties["mode"] == {
+            "type": ["string", "null"],
+            "enum": ["a", "b", None],
+            "default": None,
+            "description": "a mode",
+        }
+        assert Flagged.convert_text("mode", "null") is None
+        with pytest.raises(OptimizerError, match="^mode: expected one of a, b, got 'c'$"):
+            Flagged.parse({"mode": "c"})
+        with pytest.raises(OptimizerError, match="^flag: expected boolean, got int 1$"):
+            Flagged.parse({"flag": 1})
 
     @pytest.mark.parametrize(
         ("text", "message"),
