@@ -163,14 +163,14 @@ class OptimizerConfig:
 
     def __post_init__(self) -> None:
         given = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        properties = _schema(type(self))["properties"]  # TypeError: an unsupported field type
         model = _fields_model(type(self))
         try:
             checked = model.model_validate({k: _plain_number(v) for k, v in given.items()})
         except pydantic.ValidationError as exc:
             error = exc.errors()[0]
             name = str(error["loc"][0])
-            prop = self.json_schema()["properties"][name]
-            raise OptimizerError(name, _detail(error, given[name], prop)) from None
+            raise OptimizerError(name, _detail(error, given[name], properties[name])) from None
         for name in given:
             object.__setattr__(self, name, getattr(checked, name))
         self.check()
@@ -233,7 +233,7 @@ class OptimizerConfig:
     def convert_text(cls, key: str, text: str) -> Any:
         """Convert ``text`` to the JSON type of field ``key`` (unknown keys raise, named); its
         range and choices are checked when the configuration is built."""
-        properties = cls.json_schema()["properties"]
+        properties = _schema(cls)["properties"]
         if key not in properties:
             known = ", ".join(sorted(properties))
             raise OptimizerError("config", f"unknown key {key}; known: {known}")
@@ -252,7 +252,7 @@ class OptimizerConfig:
     def json_schema(cls) -> dict[str, Any]:
         """JSON schema (draft 2020-12) of the configuration: types, defaults, limits, meaning;
         the properties are those of :func:`fields_model`'s schema."""
-        return _json_schema(cls)
+        return copy.deepcopy(_schema(cls))
 
     @classmethod
     def fields_model(cls) -> type[pydantic.BaseModel]:
@@ -287,16 +287,26 @@ def _fields_model(cls: type[OptimizerConfig]) -> type[pydantic.BaseModel]:
     return model
 
 
-def _json_schema(cls: type[OptimizerConfig]) -> dict[str, Any]:
+def _schema(cls: type[OptimizerConfig]) -> dict[str, Any]:
+    """The configuration schema of ``cls`` (shared: callers copy it), built once."""
     if cls in _SCHEMAS:
-        return copy.deepcopy(_SCHEMAS[cls])
+        return _SCHEMAS[cls]
     model = _fields_model(cls).model_json_schema()
+    properties = {k: _property_schema(v) for k, v in model["properties"].items()}
+    hints = typing.get_type_hints(cls)
+    for name, prop in properties.items():  # a JSON scalar, a string Literal, or either or None
+        types = prop.get("type")
+        scalar = types if isinstance(types, str) else (types or [None])[0]
+        if scalar not in _TEXT_TYPES or not all(
+            isinstance(c, str) for c in prop.get("enum", ()) if c is not None
+        ):
+            raise TypeError(f"unsupported config annotation {hints[name]!r}")
     _SCHEMAS[cls] = {
         "$schema": "https://json-schema.org/draft/2020-12/schema",
         "title": f"{cls.__module__.rsplit('.', 1)[-1]}.{cls.__qualname__}",
         "description": (cls.__doc__ or "").strip().split("\n\n")[0],
         "type": "object",
-        "properties": {k: _property_schema(v) for k, v in model["properties"].items()},
+        "properties": properties,
         "additionalProperties": False,
     }
-    return copy.deepcopy(_SCHEMAS[cls])
+    return _SCHEMAS[cls]

@@ -125,6 +125,21 @@ def test_ints_are_accepted_for_float_fields_and_stored_as_float() -> None:
         de.Config(recombination=np.True_)
 
 
+@pytest.mark.parametrize("annotation", [tuple[int, ...], Literal[1, 2], dict[str, float]])
+def test_a_field_that_is_not_a_json_scalar_or_a_string_literal_is_refused(
+    annotation: object,
+) -> None:
+    from drivetune.optimizers.config import OptimizerConfig, option
+
+    fields = [
+        ("population", int, option(3, "size", minimum=1)),
+        ("odd", annotation, option(1, "x")),
+    ]
+    odd = dataclasses.make_dataclass("Odd", fields, bases=(OptimizerConfig,), frozen=True)
+    with pytest.raises(TypeError, match="^unsupported config annotation"):
+        odd()
+
+
 def test_the_fields_are_validated_by_one_pydantic_model_whose_schema_is_the_configs() -> None:
     model = pso.Config.fields_model()
     assert issubclass(model, pydantic.BaseModel) and model is pso.Config.fields_model()
