@@ -21,6 +21,7 @@ from drivetune.cli import CliError
 from drivetune.cli.arguments import integer_in
 from drivetune.cli.output import emit_json, format_table
 from drivetune.cli.problem_file import add_problem_argument, structure_of
+from drivetune.engine.parameters import STRUCTURES
 from drivetune.jobs import migrate
 from drivetune.jobs.db import make_engine, read_session
 from drivetune.jobs.executors import EXECUTORS, load_dask
@@ -36,13 +37,13 @@ from drivetune.jobs.runner import (
 )
 from drivetune.jobs.settings import get_settings
 from drivetune.jobs.signals import install_signal_handlers, restore_signal_handlers
-from drivetune.jobs.spec import StudySpec, parse_spec
+from drivetune.jobs.spec import parse_spec
+from drivetune.jobs.submission import InvalidProblem, Submission, validate_submission
 from drivetune.jobs.supervisor import run_workers
 from drivetune.jobs.worker import (
     Worker,
 )
 from drivetune.optimizers import REGISTRY, parse_config_overrides
-from drivetune.service.submission import validate_submission
 
 log = logging.getLogger(__name__)
 
@@ -94,7 +95,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     p.add_argument(
         "--structure",
         type=int,
-        choices=(1, 2, 3),
+        choices=STRUCTURES,
         help="control structure (needed unless --problem gives it)",
     )
     add_problem_argument(p)
@@ -145,9 +146,10 @@ def _cmd_migrate(args: argparse.Namespace) -> int:
     return 0
 
 
-def tune_spec(args: argparse.Namespace) -> StudySpec:
-    """Build and validate the study spec of ``drivetune tune`` from its arguments."""
-    structure, problem = structure_of(args)
+def tune_submission(args: argparse.Namespace) -> Submission:
+    """Build and validate the study of ``drivetune tune`` from its arguments; the engine
+    describes its problem once, in :func:`validate_submission`."""
+    structure, problem = structure_of(args, describe=False)
     spec = parse_spec(
         {
             "problem": problem if problem is not None else {"structure": structure},
@@ -161,16 +163,22 @@ def tune_spec(args: argparse.Namespace) -> StudySpec:
             "name": args.name,
         }
     )
-    return validate_submission(spec, get_settings())
+    try:
+        return validate_submission(spec, get_settings())
+    except InvalidProblem as exc:
+        if args.problem is None:
+            raise
+        raise CliError(f"--problem: {args.problem}: {exc}") from None
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    spec = tune_spec(args)
+    submission = tune_submission(args)
+    spec = submission.spec
     with StudyProgressBar(spec) as bar:
         if args.db:
-            report = _tune_through_queue(spec, args.db, bar.callback_for)
+            report = _tune_through_queue(submission, args.db, bar.callback_for)
         else:
-            result = run_study_in_process(spec, progress=bar.update)
+            result = run_study_in_process(spec, progress=bar.update, info=submission.info)
             report = {
                 "runs": [
                     {
@@ -193,13 +201,13 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 
 def _tune_through_queue(
-    spec: StudySpec, url: str, callback_for: Callable[[int], RunCallback]
+    submission: Submission, url: str, callback_for: Callable[[int], RunCallback]
 ) -> dict[str, Any]:
     migrate.upgrade(url)
     engine = make_engine(url)
     try:
         queue = JobQueue(engine)
-        study_id = queue.enqueue(spec).study_id
+        study_id = queue.enqueue(submission.spec, info=submission.info).study_id
         log.info("study %d stored in %s", study_id, engine.url.render_as_string())
 
         def execute(spec_: Any, index: int, callback: RunCallback | None) -> Any:

@@ -19,11 +19,10 @@ from sqlalchemy.orm import Session
 
 from drivetune.jobs.errors import StudyNotFound
 from drivetune.jobs.models import TERMINAL_RUN_STATUSES, Run, RunStatus, Study
-from drivetune.jobs.spec import StudySpec
 from drivetune.jobs.studies import EnqueueResult, cancel_study, enqueue_study
+from drivetune.jobs.submission import Submission
 from drivetune.service.queries import AnyRow, AnySelect, Reader
 from drivetune.service.queries.pagination import Page, decode_cursor, page_of
-from drivetune.service.submission import describe_for_submission
 
 
 @dataclass(frozen=True)
@@ -86,20 +85,6 @@ def read_study(session: Reader, study_id: int) -> AnyRow:
     if row is None:
         raise StudyNotFound(f"study {study_id} does not exist")
     return row
-
-
-def get_study(session: Session, study_id: int) -> Study:
-    """Return study ``study_id``.
-
-    Raises
-    ------
-    StudyNotFound
-        When there is no such study.
-    """
-    study = session.get(Study, study_id)
-    if study is None:
-        raise StudyNotFound(f"study {study_id} does not exist")
-    return study
 
 
 _STUDIES_BY_ID: AnySelect = select(
@@ -207,15 +192,6 @@ def study_progress(session: Reader, studies: Sequence[Any]) -> dict[int, StudyPr
     }
 
 
-def runs_by_index(session: Session, study_id: int, indices: Sequence[int | None]) -> dict[int, Run]:
-    """Return the runs of a study with the given indices (None entries ignored), by index."""
-    wanted = sorted({i for i in indices if i is not None})
-    if not wanted:
-        return {}
-    query = select(Run).where(Run.study_id == study_id, Run.index.in_(wanted))
-    return {run.index: run for run in session.execute(query).scalars()}
-
-
 _RUN_REFS: AnySelect = select(
     Run.id, Run.index.label("run_index"), Run.status, Run.J.label("J"), Run.gains
 ).where(Run.study_id == bindparam("study_id"), Run.index.in_(bindparam("indices", expanding=True)))
@@ -233,22 +209,24 @@ def run_refs(session: Reader, study_id: int, indices: Sequence[int | None]) -> d
 
 def submit_study(
     session: Session,
-    spec: StudySpec,
+    submission: Submission,
     *,
     now: datetime,
     idempotency_key: str | None = None,
 ) -> EnqueueResult:
-    """Store a validated study and its queued runs (see :func:`drivetune.jobs.queue.enqueue_study`).
+    """Store a validated study and its queued runs (:func:`drivetune.jobs.studies.enqueue_study`).
 
     Raises
     ------
     drivetune.jobs.errors.IdempotencyConflict
         When the key was used before with a different request.
-    drivetune.service.submission.InvalidProblem
-        When the engine rejects the problem.
     """
     return enqueue_study(
-        session, spec, now=now, idempotency_key=idempotency_key, describe=describe_for_submission
+        session,
+        submission.spec,
+        now=now,
+        idempotency_key=idempotency_key,
+        info=submission.info,
     )
 
 
