@@ -27,7 +27,6 @@ from drivetune.engine import (
     metrics_by_inertia,
     observer_tradeoff,
     pole_placement_gains,
-    simulate,
     stability_sweep,
 )
 from drivetune.engine.paper import SELECTED_RUN, TABLE1
@@ -118,14 +117,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         if getattr(args, flag) is not None
     }
     scenario = dataclasses.replace(problem.scenario, **given)
-    response = simulate(
-        problem.structure,
-        parse_gains(args.gains),
-        t2_scales=(args.t2_scale,),
-        plant=problem.plant,
-        observer=problem.observer,
-        scenario=scenario,
-        options=problem.options,
+    response = problem.simulate(
+        parse_gains(args.gains), t2_scales=(args.t2_scale,), scenario=scenario
     )
     metrics = metrics_by_inertia(response, ("response",))["response"]
     if args.json:

@@ -14,7 +14,7 @@ import numpy as np
 
 from drivetune.engine.metrics import Metrics, response_metrics
 from drivetune.engine.problem import Problem
-from drivetune.engine.simulation import Response, gain_matrix, simulate
+from drivetune.engine.simulation import Response, gain_matrix
 from drivetune.engine.stability import StabilitySweep, stability_sweep
 
 #: The inertias of the paper's metric comparison (Fig. 8), as labels and multiples of T2n.
@@ -88,15 +88,7 @@ def evaluate_gains(problem: Problem, x: np.ndarray | Sequence[float]) -> GainEva
     vector = gain_matrix(problem.structure, x)[0]
     gains = {name: float(v) for name, v in zip(problem.gain_names, vector, strict=True)}
     scored = problem.evaluate(vector[None, :])
-    response = simulate(
-        problem.structure,
-        gains,
-        t2_scales=tuple(METRIC_INERTIAS.values()),
-        plant=problem.plant,
-        observer=problem.observer,
-        scenario=problem.scenario,
-        options=problem.options,
-    )
+    response = problem.simulate(gains, t2_scales=tuple(METRIC_INERTIAS.values()))
     return GainEvaluation(
         gains=gains,
         J=float(scored.J[0]),

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import Any, Literal
@@ -37,6 +37,7 @@ from drivetune.engine.simulation import (
     BatchOutput,
     Lanes,
     LoopOptions,
+    Response,
     bench_effects,
     check_scales,
     controller_coefficients,
@@ -45,6 +46,7 @@ from drivetune.engine.simulation import (
     linear_stability,
     loop_matrices,
     run_batch,
+    simulate,
 )
 from drivetune.engine.stability import loop_states
 
@@ -382,6 +384,30 @@ class Problem:
 
     def with_changes(self, **changes: Any) -> Problem:
         return replace(self, **changes)
+
+    def simulate(
+        self,
+        gains: Mapping[str, float],
+        *,
+        t2_scales: Sequence[float] = (1.0,),
+        observer: Observer | None = None,
+        scenario: Scenario | None = None,
+        options: LoopOptions | None = None,
+        reference: np.ndarray | None = None,
+    ) -> Response:
+        """One gain set's sampled responses in this problem's loop (MODEL.md sections 2-5):
+        :func:`~drivetune.engine.simulation.simulate` with the problem's plant, observer,
+        scenario and loop options, each of the last three replaceable here."""
+        return simulate(
+            self.structure,
+            gains,
+            t2_scales=t2_scales,
+            plant=self.plant,
+            observer=self.observer if observer is None else observer,
+            scenario=self.scenario if scenario is None else scenario,
+            options=self.options if options is None else options,
+            reference=reference,
+        )
 
     # -- scoring -----------------------------------------------------------------------------
     def evaluate(

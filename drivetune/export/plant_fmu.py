@@ -27,7 +27,6 @@ from typing import Any
 
 import numpy as np
 
-from drivetune.engine import LoopOptions, simulate
 from drivetune.engine.metrics import Metrics, response_metrics
 from drivetune.engine.simulation import scenario_signals
 from drivetune.export.description import ControllerDescription
@@ -182,15 +181,12 @@ def verify_plant_fmu(
     names = variables or PlantVariables()
     problem = d.problem
     scenario = replace(problem.scenario, Ts=d.Ts, noise_sigma=noise_sigma, noise_seed=noise_seed)
-    engine = simulate(
-        d.structure,
+    engine = problem.simulate(
         d.gain_dict,
         t2_scales=(t2_scale,),
-        plant=problem.plant,
         observer=replace(problem.observer, discretisation=d.observer.discretisation),
         scenario=scenario,
-        options=LoopOptions(delay=problem.delay),
-    )
+    )  # the problem's own loop options: an exported problem has no ideal feedback
     wref, load, noise = scenario_signals(scenario, 1)
     with tempfile.TemporaryDirectory(prefix="drivetune-plant-fmu-") as tmp, ExitStack() as stack:
         work = Path(tmp)

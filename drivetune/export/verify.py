@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from drivetune.engine import LoopOptions, Scenario, simulate
+from drivetune.engine import Scenario
 from drivetune.engine.discretize import plant_matrices, zoh
 from drivetune.engine.simulation import scenario_signals
 from drivetune.export.description import ControllerDescription
@@ -305,15 +305,12 @@ def verify(
     problem = d.problem
     scenario = verification_scenario(d, noise_sigma, noise_seed)
     scales = problem.inertia
-    engine = simulate(
-        d.structure,
+    engine = problem.simulate(
         d.gain_dict,
         t2_scales=scales,
-        plant=problem.plant,
         observer=replace(problem.observer, discretisation=d.observer.discretisation),
         scenario=scenario,
-        options=LoopOptions(delay=problem.delay),
-    )
+    )  # the problem's own loop options: an exported problem has no ideal feedback
     reference = {
         "w1": engine.omega_motor,
         "w2": engine.omega_load,

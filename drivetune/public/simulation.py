@@ -49,21 +49,11 @@ def simulate(
     ValueError
         For a bad problem, scenario or gain, naming the field.
     """
-    from drivetune.engine.simulation import simulate as engine_simulate
 
     chosen = as_problem(problem)
     if scenario:
         data = chosen.to_dict()
         data["scenario"] = {**(data.get("scenario") or {}), **dict(scenario)}
         chosen = as_problem(data)
-    engine = chosen.engine_problem()
     values = gains if isinstance(gains, Mapping) else gains.gains
-    return engine_simulate(
-        engine.structure,
-        values,
-        t2_scales=t2_scales,
-        plant=engine.plant,
-        observer=engine.observer,
-        scenario=engine.scenario,
-        options=engine.options,
-    )
+    return chosen.engine_problem().simulate(values, t2_scales=t2_scales)
