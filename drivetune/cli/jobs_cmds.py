@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from typing import Any
 
 from sqlalchemy import select
@@ -37,7 +37,9 @@ from drivetune.jobs.runner import (
 from drivetune.jobs.settings import get_settings
 from drivetune.jobs.signals import install_signal_handlers, restore_signal_handlers
 from drivetune.jobs.spec import StudySpec, parse_spec
+from drivetune.jobs.summary import StudySummary
 from drivetune.jobs.supervisor import run_workers
+from drivetune.jobs.tune_report import STATISTICS, TuneReport, tune_report
 from drivetune.jobs.worker import (
     Worker,
 )
@@ -48,9 +50,6 @@ log = logging.getLogger(__name__)
 
 DEFAULT_BUDGET = 5000
 """Evaluations per run of ``drivetune tune`` when ``--budget`` is not given."""
-
-SUMMARY_KEYS = ("best", "median", "worst", "mean", "std")
-
 
 _positive = integer_in(1)
 _non_negative = integer_in(0)
@@ -171,22 +170,9 @@ def _cmd_tune(args: argparse.Namespace) -> int:
             report = _tune_through_queue(spec, args.db, bar.callback_for)
         else:
             result = run_study_in_process(spec, progress=bar.update)
-            report = {
-                "runs": [
-                    {
-                        "index": o.index,
-                        "seed": o.seed,
-                        "gains": o.gains,
-                        "J": o.J,
-                        "nfev": o.nfev,
-                        **_front_fields(o.front, o.hypervolume),
-                    }
-                    for o in result.runs
-                ],
-                "summary": result.summary,
-            }
+            report = tune_report(result.runs, result.summary)
     if args.json:
-        emit_json(report)
+        emit_json(report.to_dict())
     else:
         sys.stdout.write(format_report(report) + "\n")
     return 0
@@ -194,7 +180,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 def _tune_through_queue(
     spec: StudySpec, url: str, callback_for: Callable[[int], RunCallback]
-) -> dict[str, Any]:
+) -> TuneReport:
     migrate.upgrade(url)
     engine = make_engine(url)
     try:
@@ -225,13 +211,8 @@ def _tune_through_queue(
         engine.dispose()
 
 
-def _front_fields(front: Any, hypervolume: float | None) -> dict[str, Any]:
-    """A multi-objective run's ``front`` and ``hypervolume`` (issue 22); nothing otherwise."""
-    return {} if front is None else {"front": front, "hypervolume": hypervolume}
-
-
-def stored_report(engine: Any, study_id: int) -> dict[str, Any]:
-    """Read a stored study's runs and summary in the ``tune --json`` layout."""
+def stored_report(engine: Any, study_id: int) -> TuneReport:
+    """Read a stored study's runs and summary as the ``tune`` report."""
     with read_session(engine) as session:
         study = session.get(Study, study_id)
         if study is None:
@@ -239,38 +220,26 @@ def stored_report(engine: Any, study_id: int) -> dict[str, Any]:
         runs = session.execute(
             select(Run).where(Run.study_id == study_id).order_by(Run.index)
         ).scalars()
-        rows = [
-            {
-                "index": r.index,
-                "seed": r.seed,
-                "gains": r.gains,
-                "J": r.J,
-                "nfev": r.nfev,
-                **_front_fields(r.front, r.hypervolume),
-            }
-            for r in runs
-        ]
         if study.status != StudyStatus.SUCCEEDED:
             raise ValueError(f"study {study_id} ended {study.status}; see its runs' errors")
-        return {"runs": rows, "summary": study.summary}
+        return tune_report(runs, StudySummary.from_dict(study.summary or {}))
 
 
-def format_report(report: Mapping[str, Any]) -> str:
+def format_report(report: TuneReport) -> str:
     """Render a study as the paper's Table 1 plus its J statistics and preferred run."""
-    runs = report["runs"]
-    names = list(runs[0]["gains"]) if runs else []
+    runs = report.runs
+    names = list(runs[0].gains) if runs else []
     headers = ["run", *names, "J", "nfev"]
-    rows = [[r["index"] + 1, *(r["gains"][n] for n in names), r["J"], r["nfev"]] for r in runs]
-    summary = report["summary"]
+    rows = [[r.index + 1, *(r.gains[n] for n in names), r.J, r.nfev] for r in runs]
+    summary = report.summary
     stats = format_table(
-        ["statistic", "hypervolume" if summary.get("measure") == "hypervolume" else "J"],
-        [[key, summary[key]] for key in SUMMARY_KEYS if key in summary],
+        ["statistic", summary.measure],
+        [[key, summary.statistic(key)] for key in STATISTICS],
     )
-    preferred = summary.get("preferred_run_index")
-    selection = summary.get("selection", {})
+    preferred = summary.preferred_run_index
     chosen = (
-        f"preferred run: {preferred + 1} (rule {selection.get('rule')}, "
-        f"tolerance {selection.get('tolerance')})"
+        f"preferred run: {preferred + 1} (rule {summary.selection.rule}, "
+        f"tolerance {summary.selection.tolerance})"
         if preferred is not None
         else "preferred run: none"
     )

@@ -24,12 +24,12 @@ import numpy as np
 from drivetune.jobs.chunks import chunked_objective
 from drivetune.jobs.errors import InvalidJobArgument, RunStopped
 from drivetune.jobs.models import RunStatus
-from drivetune.jobs.outcome import RunOutcome
+from drivetune.jobs.outcome import RunMetrics, RunOutcome
 from drivetune.jobs.problems import DescribeProblem, box_of, describe_problem, optimizer_mismatch
 from drivetune.jobs.seeds import run_rng, run_seed
 from drivetune.jobs.selection import Candidate
 from drivetune.jobs.spec import StudySpec, parse_spec
-from drivetune.jobs.summary import feasible_summary
+from drivetune.jobs.summary import StudySummary, feasible_summary
 from drivetune.jobs.threads import engine_threads
 
 if TYPE_CHECKING:
@@ -170,8 +170,8 @@ def execute_run(
         nit=int(result.nit),
         history=tuple((int(i), int(n), float(f)) for i, n, f in result.history),
         stable=None if evaluation is None else evaluation.stable,
-        metrics=_stored_metrics(evaluation),
-        stability={} if evaluation is None else evaluation.stability.to_dict(),
+        metrics=RunMetrics() if evaluation is None else run_metrics(evaluation),
+        stability=None if evaluation is None else evaluation.stability,
         message=str(result.message),
         config=dict(result.config),
     )
@@ -197,14 +197,9 @@ def front_points(
     ]
 
 
-def _stored_metrics(evaluation: GainEvaluation | None) -> dict[str, Any]:
-    """What a run stores as its metrics: per inertia label and, with limits, ``"limits"``."""
-    if evaluation is None:
-        return {}
-    metrics: dict[str, Any] = dict(evaluation.metrics)
-    if evaluation.limits is not None:
-        metrics["limits"] = dict(evaluation.limits)
-    return metrics
+def run_metrics(evaluation: GainEvaluation) -> RunMetrics:
+    """A run's metrics from the evaluation of its gains: per inertia label and its limits."""
+    return RunMetrics(by_inertia=dict(evaluation.metrics), limits=evaluation.limits)
 
 
 @dataclass(frozen=True)
@@ -212,13 +207,12 @@ class StudyResult:
     """All runs of a study computed in-process, with the study summary."""
 
     runs: tuple[RunOutcome, ...]
-    summary: dict[str, Any]
+    summary: StudySummary
 
     @property
     def preferred_run_index(self) -> int | None:
         """Index of the preferred run (MODEL.md §9)."""
-        index: int | None = self.summary["preferred_run_index"]
-        return index
+        return self.summary.preferred_run_index
 
 
 StudyProgress = Callable[[int, ProgressLike], None]
@@ -263,7 +257,7 @@ def run_study_in_process(
     ]
     summary = feasible_summary(
         candidates,
-        [o.metrics for o in outcomes],
+        [o.metrics.feasible for o in outcomes],
         info.gain_bounds,
         tolerance=parsed.selection.tolerance,
         rule=parsed.selection.rule,

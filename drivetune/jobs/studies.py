@@ -29,6 +29,7 @@ from drivetune.jobs.models import (
     Study,
     StudyStatus,
 )
+from drivetune.jobs.outcome import RunMetrics
 from drivetune.jobs.problems import DescribeProblem, describe_problem
 from drivetune.jobs.seeds import run_seed
 from drivetune.jobs.selection import Candidate
@@ -287,14 +288,14 @@ def _close_study(session: Session, study: Study, counts: dict[str, int], now: da
     ]
     summary = feasible_summary(
         candidates,
-        [metrics for *_, metrics in succeeded],
+        [RunMetrics.from_dict(metrics).feasible for *_, metrics in succeeded],
         study.gain_bounds,
         tolerance=study.selection_tolerance,
         rule=study.selection_rule,
         run_counts={s.value: counts.get(s.value, 0) for s in RunStatus},
     )
-    study.preferred_run_index = summary["preferred_run_index"]
-    study.summary = summary
+    study.preferred_run_index = summary.preferred_run_index
+    study.summary = summary.to_dict()
     study.status = status.value
     study.finished_at = now
     log_after_commit(
@@ -305,7 +306,7 @@ def _close_study(session: Session, study: Study, counts: dict[str, int], now: da
         status.value,
         len(candidates),
         study.n_runs,
-        summary["measure"],
-        summary["best"],
+        summary.measure,
+        summary.best,
         study.preferred_run_index,
     )

@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
 from typing import Any, cast
 
 import numpy as np
 
 from drivetune.jobs.errors import InvalidJobArgument
 from drivetune.jobs.selection import Candidate, is_multi_objective, select_preferred_run
+
+#: The statistics of a study's J (or hypervolume), in the order ``drivetune tune`` prints them.
+STATISTICS: tuple[str, ...] = ("best", "median", "worst", "mean", "std")
 
 
 def summarize_fitness(
@@ -46,34 +50,123 @@ def summarize_fitness(
     }
 
 
-def is_feasible(metrics: Mapping[str, Any] | None) -> bool:
-    """Whether a run's stored metrics say its gains meet the problem's limits (True without
-    limits): the runner stores ``metrics["limits"]["feasible"]``, 1.0 or 0.0."""
-    limits = (metrics or {}).get("limits")
-    return not isinstance(limits, Mapping) or limits.get("feasible", 1.0) != 0.0
+@dataclass(frozen=True)
+class Selection:
+    """The preferred-run rule a summary was chosen by (MODEL.md §9)."""
+
+    tolerance: float
+    rule: str
+
+
+@dataclass(frozen=True)
+class StudySummary:
+    """The summary of a finished study: statistics, best and preferred run.
+
+    Attributes
+    ----------
+    count, best, median, worst, mean, std
+        :func:`summarize_fitness` of the runs' J (of their hypervolumes when ``measure`` is
+        ``"hypervolume"``); all None but ``count`` without runs.
+    measure
+        ``"J"`` or ``"hypervolume"``: what the statistics are of.
+    best_run_index, preferred_run_index
+        The run of the best value and the run the selection rule prefers (None without runs).
+    selection
+        The preferred-run rule.
+    runs
+        Runs by status, when the summary was given them.
+    infeasible_runs, no_feasible_gains
+        With :func:`feasible_summary`: the runs left out for missing the problem's limits and
+        whether no run found feasible gains; None from :func:`study_summary` alone.
+    """
+
+    count: int
+    best: float | None
+    median: float | None
+    worst: float | None
+    mean: float | None
+    std: float | None
+    measure: str
+    best_run_index: int | None
+    preferred_run_index: int | None
+    selection: Selection
+    runs: Mapping[str, int] | None = None
+    infeasible_runs: tuple[int, ...] | None = None
+    no_feasible_gains: bool | None = None
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> StudySummary:
+        """Read the stored form (:meth:`to_dict`) back."""
+        infeasible = data.get("infeasible_runs")
+        return cls(
+            count=data["count"],
+            best=data["best"],
+            median=data["median"],
+            worst=data["worst"],
+            mean=data["mean"],
+            std=data["std"],
+            measure=data.get("measure", "J"),
+            best_run_index=data["best_run_index"],
+            preferred_run_index=data["preferred_run_index"],
+            selection=Selection(**data["selection"]),
+            runs=data.get("runs"),
+            infeasible_runs=None if infeasible is None else tuple(infeasible),
+            no_feasible_gains=data.get("no_feasible_gains"),
+        )
+
+    def statistic(self, name: str) -> float | None:
+        """One of the statistics by name (``best``, ``median``, ``worst``, ``mean``, ``std``)."""
+        if name not in STATISTICS:
+            raise KeyError(name)
+        value: float | None = getattr(self, name)
+        return value
+
+    def to_dict(self) -> dict[str, Any]:
+        """The stored and served form, in this key order; ``runs``, ``infeasible_runs`` and
+        ``no_feasible_gains`` only when set."""
+        out: dict[str, Any] = {
+            "count": self.count,
+            "best": self.best,
+            "median": self.median,
+            "worst": self.worst,
+            "mean": self.mean,
+            "std": self.std,
+            "measure": self.measure,
+            "best_run_index": self.best_run_index,
+            "preferred_run_index": self.preferred_run_index,
+            "selection": {"tolerance": self.selection.tolerance, "rule": self.selection.rule},
+        }
+        if self.runs is not None:
+            out["runs"] = dict(self.runs)
+        if self.infeasible_runs is not None:
+            out["infeasible_runs"] = list(self.infeasible_runs)
+        if self.no_feasible_gains is not None:
+            out["no_feasible_gains"] = self.no_feasible_gains
+        return out
 
 
 def feasible_summary(
     candidates: Sequence[Candidate],
-    metrics: Sequence[Mapping[str, Any] | None],
+    feasible: Sequence[bool],
     bounds: Mapping[str, Sequence[float]],
     **selection: Any,
-) -> dict[str, Any]:
+) -> StudySummary:
     """:func:`study_summary` over the runs whose gains meet the problem's limits.
 
-    A run that found no feasible gains is left out of the statistics, the best and the
-    preferred run, and listed under ``infeasible_runs``; ``no_feasible_gains`` is True when no
-    run found any.
+    ``feasible`` says for each candidate whether its gains meet them
+    (:attr:`drivetune.jobs.outcome.RunMetrics.feasible`). A run that found no feasible gains
+    is left out of the statistics, the best and the preferred run, and listed under
+    ``infeasible_runs``; ``no_feasible_gains`` is True when no run found any.
     """
-    flags = [is_feasible(m) for m in metrics]
+    flags = list(feasible)
     summary = study_summary(
         [c for c, ok in zip(candidates, flags, strict=True) if ok], bounds, **selection
     )
-    summary["infeasible_runs"] = [
-        c.index for c, ok in zip(candidates, flags, strict=True) if not ok
-    ]
-    summary["no_feasible_gains"] = bool(candidates) and not any(flags)
-    return summary
+    return replace(
+        summary,
+        infeasible_runs=tuple(c.index for c, ok in zip(candidates, flags, strict=True) if not ok),
+        no_feasible_gains=bool(candidates) and not any(flags),
+    )
 
 
 def study_summary(
@@ -83,7 +176,7 @@ def study_summary(
     tolerance: float,
     rule: str,
     run_counts: Mapping[str, int] | None = None,
-) -> dict[str, Any]:
+) -> StudySummary:
     """Return the summary of a finished study: J statistics, best and preferred run.
 
     A multi-objective study (every candidate carries a hypervolume, issue 22) is summarised by
@@ -101,26 +194,23 @@ def study_summary(
         The preferred-run selection (see :func:`drivetune.jobs.selection.select_preferred_run`).
     run_counts
         Runs by status, stored alongside when given.
-
-    Returns
-    -------
-    dict
-        :func:`summarize_fitness` plus ``measure`` (``"J"`` or ``"hypervolume"``: what the
-        statistics are of), ``best_run_index``, ``preferred_run_index``, ``selection``
-        (tolerance and rule) and ``runs`` (counts by status) when given.
     """
     by_hypervolume = is_multi_objective(candidates)
     values = [c.hypervolume if by_hypervolume else c.J for c in candidates]
-    summary: dict[str, Any] = summarize_fitness(
-        [float(cast(float, v)) for v in values], maximise=by_hypervolume
-    )
-    summary["measure"] = "hypervolume" if by_hypervolume else "J"
+    statistics = summarize_fitness([float(cast(float, v)) for v in values], maximise=by_hypervolume)
     best = min(candidates, key=lambda c: (c.score, c.index), default=None)
-    summary["best_run_index"] = best.index if best is not None else None
-    summary["preferred_run_index"] = select_preferred_run(
-        candidates, bounds, tolerance=tolerance, rule=rule
+    return StudySummary(
+        count=int(cast(int, statistics["count"])),
+        best=statistics["best"],
+        median=statistics["median"],
+        worst=statistics["worst"],
+        mean=statistics["mean"],
+        std=statistics["std"],
+        measure="hypervolume" if by_hypervolume else "J",
+        best_run_index=best.index if best is not None else None,
+        preferred_run_index=select_preferred_run(
+            candidates, bounds, tolerance=tolerance, rule=rule
+        ),
+        selection=Selection(tolerance=tolerance, rule=rule),
+        runs=None if run_counts is None else dict(run_counts),
     )
-    summary["selection"] = {"tolerance": tolerance, "rule": rule}
-    if run_counts is not None:
-        summary["runs"] = dict(run_counts)
-    return summary

@@ -12,6 +12,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
+from drivetune.jobs.summary import STATISTICS
 from drivetune.public.problem import Problem, ProblemLike, as_problem
 
 if TYPE_CHECKING:
@@ -19,11 +20,9 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from drivetune.jobs.outcome import RunOutcome
+    from drivetune.jobs.tune_report import TuneReport
 
 __all__ = ["STATISTICS", "TuneResult", "TunedRun", "tune"]
-
-#: The J statistics of a study, in the order ``drivetune tune`` prints them.
-STATISTICS: tuple[str, ...] = ("best", "median", "worst", "mean", "std")
 
 
 @dataclass(frozen=True)
@@ -72,7 +71,7 @@ class TunedRun:
             nit=outcome.nit,
             history=tuple(outcome.history),
             stable=outcome.stable,
-            metrics=dict(outcome.metrics),
+            metrics=outcome.metrics.to_dict(),
         )
 
 
@@ -89,8 +88,9 @@ class TuneResult:
     runs : tuple of TunedRun
         The runs in index order.
     summary : dict
-        The study summary as the queue stores it: ``best``, ``median``, ``worst``, ``mean``,
-        ``std`` of J, ``best_run_index``, ``preferred_run_index`` and the ``selection`` rule.
+        The study summary as the queue stores it and the service serves it (a dict, as it
+        comes from either): ``best``, ``median``, ``worst``, ``mean``, ``std`` of J,
+        ``best_run_index``, ``preferred_run_index`` and the ``selection`` rule.
     budget, seed : int
         Evaluations per run and the study seed.
     study_id : int or None
@@ -104,6 +104,7 @@ class TuneResult:
     budget: int
     seed: int
     study_id: int | None = None
+    report: TuneReport | None = field(default=None, repr=False, compare=False)
 
     @property
     def label(self) -> str:
@@ -141,6 +142,18 @@ class TuneResult:
         """Best, median, worst, mean and (sample) standard deviation of J over the runs (of
         their fronts' hypervolumes for a multi-objective study, ``summary["measure"]``)."""
         return {key: float(self.summary[key]) for key in STATISTICS}
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON ``drivetune tune --json`` prints for the same study (computed here).
+
+        Raises
+        ------
+        ValueError
+            For a result read from a service (:class:`drivetune.Client`): it has no report.
+        """
+        if self.report is None:
+            raise ValueError("to_dict: only a study tuned in this process has a tune report")
+        return self.report.to_dict()
 
     def run(self, index: int) -> TunedRun:
         """The run of ``index`` (from 0, as in :attr:`TunedRun.index`)."""
@@ -271,6 +284,7 @@ def tune(
     from drivetune.jobs.runner import run_study_in_process
     from drivetune.jobs.settings import get_settings
     from drivetune.jobs.spec import parse_spec
+    from drivetune.jobs.tune_report import tune_report
     from drivetune.service.submission import validate_submission
 
     chosen = as_problem(problem)
@@ -291,11 +305,13 @@ def tune(
             study = run_study_in_process(spec, progress=bar.update)
     else:
         study = run_study_in_process(spec)
+    report = tune_report(study.runs, study.summary)
     return TuneResult(
         problem=chosen,
         optimizer=spec.optimizer.name,
         runs=tuple(TunedRun.from_outcome(o) for o in study.runs),
-        summary=dict(study.summary),
+        summary=report.summary.to_dict(),
         budget=spec.budget.max_evals,
         seed=spec.seed,
+        report=report,
     )

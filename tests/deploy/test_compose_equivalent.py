@@ -172,7 +172,8 @@ def test_compose_services_as_processes_lose_and_duplicate_nothing_when_a_worker_
         run = by_index[outcome.index]
         assert run["J"] == outcome.J and run["gains"] == outcome.gains
         assert (run["nfev"], run["nit"], run["seed"]) == (outcome.nfev, outcome.nit, outcome.seed)
-        assert run["metrics"] == outcome.metrics and run["stability"] == outcome.stability
+        assert run["metrics"] == outcome.metrics.to_dict()
+        assert run["stability"] == outcome.stored_stability
         history = [(h["iteration"], h["nfev"], h["best_f"]) for h in run["history"]]
         assert history == list(outcome.history)
     assert history_rows == sum(len(outcome.history) for outcome in clean.runs)

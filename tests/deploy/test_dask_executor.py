@@ -104,7 +104,7 @@ def test_cli_worker_computes_on_the_cluster_identically_to_local(
         clean = execute_run(spec, run.index)
         assert run.J == clean.J and run.gains == clean.gains
         assert (run.nfev, run.nit, run.stable) == (clean.nfev, clean.nit, clean.stable)
-        assert run.metrics == clean.metrics and run.stability == clean.stability
+        assert run.metrics == clean.metrics.to_dict() and run.stability == clean.stored_stability
         assert history_of(engine, run.id) == list(clean.history)
     # computed on the cluster: every run reported progress from one of its two workers
     reports = [report for _, report in dask_client.get_events(PROGRESS_TOPIC)]

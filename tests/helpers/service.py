@@ -14,9 +14,10 @@ from sqlalchemy import func, select
 from drivetune.engine.paper import SELECTED_RUN, TABLE1
 from drivetune.jobs.db import make_engine
 from drivetune.jobs.models import Run, Study
-from drivetune.jobs.outcome import RunOutcome
+from drivetune.jobs.outcome import RunMetrics, RunOutcome
 from drivetune.jobs.queue import JobQueue, Lease, ProgressUpdate
 from drivetune.jobs.settings import JobSettings
+from tests.helpers.outcomes import small_sweep
 
 API = "/api/v1"
 WRITE = {"X-Requested-With": "drivetune-tests"}
@@ -73,11 +74,11 @@ def ranked_outcome(
         nit=1,
         history=((0, 10, J + 1.0), (1, 20, J)),
         stable=True,
-        metrics={
-            **metrics_for(J),
-            **({} if violation is None else {"limits": limit_metrics(violation)}),
-        },
-        stability={"stable": True, "min_damping": 0.3, "t2_scales": [1.0, 5.0]},
+        metrics=RunMetrics(
+            by_inertia=metrics_for(J),
+            limits=None if violation is None else dict(limit_metrics(violation)),
+        ),
+        stability=small_sweep(min_damping=0.3, t2_scales=(1.0, 5.0)),
         message="budget exhausted",
         config={"batch_size": 10},
     )

@@ -18,10 +18,11 @@ from typing import Any
 import numpy as np
 
 from drivetune.jobs.errors import RunStopped
-from drivetune.jobs.outcome import RunOutcome
+from drivetune.jobs.outcome import RunMetrics, RunOutcome
 from drivetune.jobs.problems import ProblemInfo
 from drivetune.jobs.seeds import run_rng, run_seed
 from drivetune.jobs.spec import StudySpec, parse_spec
+from tests.helpers.outcomes import small_sweep
 
 BOUNDS = {
     1: {"kp": [0.0, 30.0], "ki": [0.0, 300.0], "k1": [-0.5, 0.5], "k4": [-0.05, 0.05]},
@@ -99,8 +100,8 @@ def fake_execute_run(
         nit=iteration,
         history=tuple(history),
         stable=True,
-        metrics={"fake": {"rmse": best_f}},
-        stability={"stable": True},
+        metrics=RunMetrics(by_inertia={"fake": {"rmse": best_f}}),
+        stability=small_sweep(),
         message="budget exhausted",
         config={"population": population},
     )

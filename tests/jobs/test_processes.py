@@ -124,7 +124,7 @@ def test_kill_9_mid_run_is_requeued_and_finished_identically_by_another_worker(
     assert run.lease_owner != killed.lease_owner
     assert run.J == clean.J and run.gains == clean.gains
     assert (run.nfev, run.nit) == (clean.nfev, clean.nit)
-    assert run.metrics == clean.metrics and run.stability == clean.stability
+    assert run.metrics == clean.metrics.to_dict() and run.stability == clean.stored_stability
     assert history_of(engine, run_id) == list(clean.history)
     assert queue.count_open_runs() == 0
     engine.dispose()

@@ -110,8 +110,9 @@ def test_finish_stores_result_history_and_is_idempotent(queue: JobQueue) -> None
     assert queue.finish(lease, outcome)  # a retried write is accepted and changes nothing
     run = runs_of(queue, study_id)[0]
     assert run.status == "succeeded" and run.J == 0.25 and run.nfev == 200 and run.nit == 20
-    assert run.gains == outcome.gains and run.metrics == outcome.metrics
-    assert run.stability == {"stable": True} and run.lease_expires_at is None
+    assert run.gains == outcome.gains and run.metrics == {"T2n": {"rmse_track": 0.1}}
+    assert run.stability == outcome.stored_stability and run.stability["stable"] is True
+    assert run.lease_expires_at is None
     with read_session(queue.engine) as session:
         history = session.execute(
             select(RunHistory.iteration, RunHistory.nfev, RunHistory.best_f).order_by(

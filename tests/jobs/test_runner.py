@@ -42,14 +42,14 @@ def test_execute_run_is_deterministic_and_complete(structure: int) -> None:
     assert math.isfinite(first.J) and 0 < first.nfev <= 200
     assert first.history[-1][1] == first.nfev and first.history[-1][2] == first.J
     assert [h[2] for h in first.history] == sorted((h[2] for h in first.history), reverse=True)
-    assert set(first.metrics) == {"T2n", "3T2n", "5T2n"}
+    assert set(first.metrics.by_inertia) == {"T2n", "3T2n", "5T2n"}
     # the outcome carries exactly the engine's evaluation of its best gains
     problem = Problem.from_dict({"structure": structure})
     evaluation = evaluate_gains(problem, [first.gains[name] for name in problem.gain_names])
     assert first.stable is evaluation.stable
-    assert first.stability == evaluation.stability.to_dict()
-    assert first.stability["stable"] is evaluation.stability.stable
-    assert first.metrics == evaluation.metrics
+    assert first.stability == evaluation.stability
+    assert first.stored_stability == evaluation.stability.to_dict()
+    assert first.metrics.by_inertia == evaluation.metrics and first.metrics.limits is None
     assert first.config["population"] == 10
 
 
@@ -80,10 +80,10 @@ def test_run_study_summarises_all_runs() -> None:
     assert [r.index for r in result.runs] == [0, 1, 2]
     assert sorted(set(calls)) == [0, 1, 2]
     J = [r.J for r in result.runs]
-    assert result.summary["best"] == min(J) and result.summary["worst"] == max(J)
-    assert result.summary["std"] == pytest.approx(float(np.std(J, ddof=1)))
+    assert result.summary.best == min(J) and result.summary.worst == max(J)
+    assert result.summary.std == pytest.approx(float(np.std(J, ddof=1)))
     candidates = [Candidate(index=r.index, J=r.J, gains=r.gains) for r in result.runs]
     bounds = describe_problem({"structure": 1}).gain_bounds
     assert result.preferred_run_index == select_preferred_run(candidates, bounds)
-    assert result.summary["best_run_index"] == int(np.argmin(J))
+    assert result.summary.best_run_index == int(np.argmin(J))
     assert result.runs[1] == execute_run(spec, 1)

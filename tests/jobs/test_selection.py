@@ -9,7 +9,7 @@ import pytest
 
 from drivetune.jobs.seeds import run_rng, run_seed, run_seed_sequence
 from drivetune.jobs.selection import Candidate, feedback_size, near_best, select_preferred_run
-from drivetune.jobs.summary import study_summary, summarize_fitness
+from drivetune.jobs.summary import Selection, StudySummary, study_summary, summarize_fitness
 
 S1_BOUNDS = {"kp": [0, 30], "ki": [0, 300], "k1": [-0.5, 0.5], "k4": [-0.05, 0.05]}
 S3_BOUNDS = {
@@ -92,9 +92,23 @@ def test_summary_statistics() -> None:
         rule="smallest_feedback",
         run_counts={"succeeded": 2},
     )
-    assert full["best_run_index"] == 0 and full["preferred_run_index"] == 1
-    assert full["selection"] == {"tolerance": 0.01, "rule": "smallest_feedback"}
-    assert full["measure"] == "J"
+    assert full.best_run_index == 0 and full.preferred_run_index == 1
+    assert full.selection == Selection(tolerance=0.01, rule="smallest_feedback")
+    assert full.measure == "J" and full.runs == {"succeeded": 2}
+    assert full.to_dict() == {
+        "count": 2,
+        "best": 0.2,
+        "median": full.median,
+        "worst": 0.201,
+        "mean": full.mean,
+        "std": full.std,
+        "measure": "J",
+        "best_run_index": 0,
+        "preferred_run_index": 1,
+        "selection": {"tolerance": 0.01, "rule": "smallest_feedback"},
+        "runs": {"succeeded": 2},
+    }
+    assert StudySummary.from_dict(full.to_dict()) == full
 
 
 def test_a_multi_objective_summary_is_by_hypervolume_largest_best() -> None:
@@ -105,12 +119,12 @@ def test_a_multi_objective_summary_is_by_hypervolume_largest_best() -> None:
         Candidate(2, 0.30, {"k1": 0.0}, hypervolume=0.050),
     ]
     summary = study_summary(runs, S1_BOUNDS, tolerance=0.01, rule="smallest_feedback")
-    assert summary["measure"] == "hypervolume"
-    assert (summary["best"], summary["median"], summary["worst"]) == (0.100, 0.0995, 0.050)
-    assert summary["best_run_index"] == 0
-    assert summary["preferred_run_index"] == 1  # within 1 % of the largest, smaller feedback
+    assert summary.measure == "hypervolume"
+    assert (summary.best, summary.median, summary.worst) == (0.100, 0.0995, 0.050)
+    assert summary.best_run_index == 0
+    assert summary.preferred_run_index == 1  # within 1 % of the largest, smaller feedback
     lowest = study_summary(runs, S1_BOUNDS, tolerance=0.01, rule="lowest_j")
-    assert lowest["preferred_run_index"] == 0  # "lowest" reads minus the hypervolume
+    assert lowest.preferred_run_index == 0  # "lowest" reads minus the hypervolume
     assert [c.index for c in near_best(runs, 0.6)] == [0, 1, 2]
     assert [c.index for c in near_best(runs, 0.4)] == [0, 1]
     assert summarize_fitness([0.1, 0.3], maximise=True)["best"] == 0.3

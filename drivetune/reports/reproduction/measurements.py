@@ -340,13 +340,13 @@ def tuned_study(config: ReproductionConfig, structure: int, tick: Tick) -> dict[
             "gains": dict(o.gains),
             "J": o.J,
             "stable": o.stable,
-            "metrics": o.metrics,
-            "stability": o.stability,
+            "metrics": o.metrics.to_dict(),
+            "stability": o.stored_stability,
         }
         for o in result.runs
     ]
     best = min(runs, key=lambda r: (r["J"], r["index"]))
-    return {"runs": runs, "summary": result.summary, "best": best}
+    return {"runs": runs, "summary": result.summary.to_dict(), "best": best}
 
 
 def repeatability(config: ReproductionConfig, tick: Tick) -> dict[str, Any]:
