@@ -5,24 +5,19 @@ back when it raises, *before* the response is sent, so a client never sees a suc
 not committed. Routes and queries never commit. Writes use a session whose SQLite
 transactions begin ``IMMEDIATE``.
 
-Two ways to get a transaction, with the same guarantees:
-
-* :func:`in_read_transaction` / :func:`in_write_session` (the common routes): the route is
-  ``async`` and hands one function to one pool thread, which begins the transaction (reads:
-  on a bare connection, no ORM session), queries, serialises the response, commits and
-  closes — one thread hop per request, and a pooled connection that is checked out and
-  returned inside that one call, so it never waits for another thread (no deadlock between
-  route threads and session ends is possible).
-* :data:`SessionDep` / :data:`WriteSessionDep` (the rest): a dependency whose session the
-  route function (in a pool thread) uses and that ends in a second hop, on its own threads
-  (``scope="function"``).
+One way to get a transaction: the route is ``async`` and hands one function to one pool
+thread (:func:`in_read_transaction` on a bare connection, no ORM session;
+:func:`in_read_session` and :func:`in_write_session` on an ORM session), which begins the
+transaction, queries, serialises the response, commits and closes — one thread hop per
+request, and a pooled connection that is checked out and returned inside that one call, so it
+never waits for another thread (no deadlock between route threads and session ends is
+possible).
 """
 
 from __future__ import annotations
 
 import hmac
-from collections.abc import AsyncIterator, Callable
-from contextlib import asynccontextmanager
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Annotated, Any, TypeVar
 
@@ -127,6 +122,15 @@ async def in_read_transaction(request: Request, work: Callable[..., T], *args: A
     )
 
 
+async def in_read_session(request: Request, work: Callable[..., T], *args: Any) -> T:
+    """Run ``work(session, *args)`` in one pool thread, in a read session committed before
+    this returns, as :func:`in_read_transaction` (for reads through the ORM)."""
+    database: Database = request.app.state.database
+    return await anyio.to_thread.run_sync(
+        _in_transaction, database.read, work, args, limiter=database.read_threads
+    )
+
+
 async def in_write_session(request: Request, work: Callable[..., T], *args: Any) -> T:
     """Run ``work(session, *args)`` in one pool thread, in a write session (SQLite:
     ``BEGIN IMMEDIATE``) committed before this returns, as :func:`in_read_transaction`."""
@@ -141,49 +145,6 @@ ComputePoolDep = Annotated[ComputePool, Depends(get_compute_pool)]
 JobSettingsDep = Annotated[JobSettings, Depends(get_job_settings)]
 ServiceSettingsDep = Annotated[ServiceSettings, Depends(get_service_settings)]
 
-
-_SESSION_ENDS = anyio.CapacityLimiter(64)
-"""Threads that commit or roll back request sessions, apart from the routes' own threads: a
-session holding a pooled connection must never wait for a thread a route (waiting for a
-connection) occupies."""
-
-
-def _end(session: Session, ok: bool) -> None:
-    try:
-        if ok:
-            session.commit()
-        else:
-            session.rollback()
-    finally:
-        session.close()
-
-
-@asynccontextmanager
-async def _session_scope(factory: sessionmaker[Session]) -> AsyncIterator[Session]:
-    session = factory()  # no I/O yet: the route's first query connects, in the route's thread
-    try:
-        yield session
-    except BaseException:
-        with anyio.CancelScope(shield=True):
-            await anyio.to_thread.run_sync(_end, session, False, limiter=_SESSION_ENDS)
-        raise
-    await anyio.to_thread.run_sync(_end, session, True, limiter=_SESSION_ENDS)
-
-
-async def get_session(database: DatabaseDep) -> AsyncIterator[Session]:
-    """A read session for this request."""
-    async with _session_scope(database.read) as session:
-        yield session
-
-
-async def get_write_session(database: DatabaseDep) -> AsyncIterator[Session]:
-    """A write session for this request (SQLite: ``BEGIN IMMEDIATE``)."""
-    async with _session_scope(database.write) as session:
-        yield session
-
-
-SessionDep = Annotated[Session, Depends(get_session, scope="function")]
-WriteSessionDep = Annotated[Session, Depends(get_write_session, scope="function")]
 
 _bearer = HTTPBearer(auto_error=False, description="DRIVETUNE_API_TOKEN, when one is set.")
 

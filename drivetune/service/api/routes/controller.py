@@ -12,14 +12,15 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, Query
+from fastapi import APIRouter, Query, Request
 from fastapi.responses import Response
+from sqlalchemy.orm import Session
 
 from drivetune.engine.parameters import FIELD_RANGES
 from drivetune.export import FMU_FILE, render
 from drivetune.export.archive import zip_files
 from drivetune.export.render_c import HEADER, SOURCE
-from drivetune.service.api.deps import SessionDep
+from drivetune.service.api.deps import in_read_session
 from drivetune.service.api.errors import ApiProblem
 from drivetune.service.api.routes.params import RunId, StudyId
 from drivetune.service.api.schemas.common import problem_responses
@@ -57,10 +58,10 @@ MEDIA_TYPES = {
         **problem_responses(404, 409, 422),
     },
 )
-def export_controller(
+async def export_controller(
+    request: Request,
     study_id: StudyId,
     run_id: RunId,
-    session: SessionDep,
     format: Annotated[
         Literal["json", "c", "python", "fmu"], Query(description="json, c, python or fmu")
     ] = "json",
@@ -96,6 +97,22 @@ def export_controller(
     (or ``ts``); the `--verify` of `drivetune export` checks it against the engine."""
     if format != "c" and (real is not None or file is not None):
         raise ApiProblem(422, "float, file: only with format=c", kind="validation")
+    return await in_read_session(
+        request, _export, study_id, run_id, format, real, file, ts, observer, point
+    )
+
+
+def _export(
+    session: Session,
+    study_id: int,
+    run_id: int,
+    format: Literal["json", "c", "python", "fmu"],
+    real: Literal["float", "double"] | None,
+    file: Literal["header", "source"] | None,
+    ts: float | None,
+    observer: Literal["zoh", "euler"] | None,
+    point: int | None,
+) -> Response:
     study, run = study_run(session, study_id, run_id)
     try:
         description = run_controller(study, run, Ts=ts, observer=observer, point=point)

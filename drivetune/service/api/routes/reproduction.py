@@ -8,12 +8,13 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Path
+from fastapi import APIRouter, Path, Request
 from fastapi.responses import Response
+from sqlalchemy.orm import Session
 
 from drivetune.jobs.reproductions import latest_reproduction, reproduction_figure
 from drivetune.service.api import views
-from drivetune.service.api.deps import SessionDep
+from drivetune.service.api.deps import in_read_session
 from drivetune.service.api.routes.params import MAX_ID
 from drivetune.service.api.schemas.common import problem_responses
 from drivetune.service.api.schemas.reproduction import ReproductionOut
@@ -43,8 +44,12 @@ def figure_url(reproduction_id: int, name: str) -> str:
     summary="Read the latest reproduction of the paper",
     responses=problem_responses(404),
 )
-def get_reproduction(session: SessionDep) -> Response:
+async def get_reproduction(request: Request) -> Response:
     """The newest report: every claim with its verdict, checks and figure; 404 when none."""
+    return await in_read_session(request, _latest)
+
+
+def _latest(session: Session) -> Response:
     row = latest_reproduction(session)
     names = sorted(figure.name for figure in row.figures)
     body = ReproductionOut(
@@ -66,9 +71,9 @@ def get_reproduction(session: SessionDep) -> Response:
         **problem_responses(404, 422),
     },
 )
-def get_reproduction_figure(
-    reproduction_id: ReproductionId, name: FigureName, session: SessionDep
+async def get_reproduction_figure(
+    reproduction_id: ReproductionId, name: FigureName, request: Request
 ) -> Response:
     """One PNG of a stored report (immutable: cached for a day)."""
-    png = reproduction_figure(session, reproduction_id, name)
+    png = await in_read_session(request, reproduction_figure, reproduction_id, name)
     return Response(png, media_type="image/png", headers={"Cache-Control": "public, max-age=86400"})
