@@ -68,7 +68,7 @@ def _load_bench() -> Any:
 def build_database(target: Path) -> dict[str, int]:
     """Fill a database as ``bench/load.py`` does and copy it to ``target`` while the workers
     run the long study; return the study ids."""
-    from drivetune.service.process import ServeProcess
+    from testsupport.process import ServeProcess
 
     bench = _load_bench()
     with tempfile.TemporaryDirectory(prefix="drivetune-api-cpu-") as tmp:

@@ -15,7 +15,7 @@ per evaluation. Sections of the output:
    1, 32, 256, 4,096 and 100,000, threads 1 and all: wall-clock rate and rate per CPU-second
    (the machine is shared: CPU time is what the work costs, wall time what a user waits);
 5. baselines: a plain numpy loop over the same ZOH matrices (``bench/numpy_loop.py``, the fair
-   "written by hand" one) and ``solve_ivp`` between samples (``tests/reference.py``);
+   "written by hand" one) and ``solve_ivp`` between samples (``testsupport/reference.py``);
 6. ``drivetune objective --candidates FILE.csv --json`` end to end with 100,000 candidates,
    ``--threads 1`` and all cores, the start-up and the parts of the work, and Amdahl's bound.
 
@@ -64,7 +64,7 @@ from drivetune.engine import Problem, kernels  # noqa: E402
 from drivetune.engine.blocks import DEFAULT_BLOCK  # noqa: E402
 from drivetune.engine.simulation import gain_matrix, run_batch  # noqa: E402
 from drivetune.jobs.threads import available_cores  # noqa: E402
-from tests.reference import reference_objective  # noqa: E402
+from testsupport.reference import reference_objective  # noqa: E402
 
 numpy_objective = _bench_module("numpy_loop").numpy_objective
 import bench.provenance as provenance  # noqa: E402
@@ -725,7 +725,7 @@ def main() -> int:
     kernel_32 = table_rate(32, 1, "kernel", "cpu")
     report["solve_ivp"] = {"cpu": ivp, "ratio_at_32": kernel_32 / ivp}
     log(
-        f"  solve_ivp between samples (tests/reference.py): {ivp:,.2f}/CPU-s"
+        f"  solve_ivp between samples (testsupport/reference.py): {ivp:,.2f}/CPU-s"
         f"  (kernel at batch 32: {kernel_32 / ivp:,.0f}x)"
     )
 

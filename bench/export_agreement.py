@@ -1,6 +1,6 @@
 """Agreement of the exported controllers with the engine, per case, implementation and noise.
 
-Every case of ``tests/export/cases.py`` is exported, the C export compiled (double and float),
+Every case of ``testsupport/export_cases.py`` is exported, the C export compiled (double and float),
 the Python export loaded and the FMU's sources built by fmpy (stepped as an FMI master would),
 each run in closed loop with the engine's exact plant over the
 problem's scenario at T2n and 3.6·T2n, without and with measurement noise, and compared with
@@ -26,7 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from drivetune.export import describe_controller
 from drivetune.export.verify import COMPILE_FLAGS, verify
-from tests.export.cases import CASES, NOISE_SEED, NOISE_SIGMA, UNSTABLE
+from testsupport.export_cases import CASES, NOISE_SEED, NOISE_SIGMA, UNSTABLE
 
 IMPLEMENTATIONS = (("c", "double"), ("python", "double"), ("fmu", "double"), ("c", "float"))
 

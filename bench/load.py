@@ -61,7 +61,7 @@ import httpx
 import numpy as np
 import psutil
 
-from drivetune.service.process import ServeProcess
+from testsupport.process import ServeProcess
 
 log = logging.getLogger("bench.load")
 

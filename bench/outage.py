@@ -2,7 +2,7 @@
 
 For each outage length: a fresh schema, a study of ``--runs`` real runs (Structure 1, random
 search, ``--budget`` evaluations each), one ``drivetune worker --exit-when-idle`` process talking
-to PostgreSQL through a loopback TCP proxy (:mod:`tests.jobs.tcp_proxy`) with a lease far
+to PostgreSQL through a loopback TCP proxy (:mod:`testsupport.tcp_proxy`) with a lease far
 shorter than the outage. Once the first run shows progress the proxy is cut (connections reset,
 new ones refused) for the outage's length, then restored. Printed per outage: whether the worker
 exited 0, the runs' statuses and attempts, whether every stored J equals the same run computed
@@ -39,7 +39,7 @@ from drivetune.jobs.db import make_engine, read_session  # noqa: E402
 from drivetune.jobs.models import Run  # noqa: E402
 from drivetune.jobs.queue import JobQueue  # noqa: E402
 from drivetune.jobs.runner import execute_run  # noqa: E402
-from tests.jobs.tcp_proxy import TcpProxy  # noqa: E402
+from testsupport.tcp_proxy import TcpProxy  # noqa: E402
 
 DEFAULT_POSTGRES_URL = "postgresql+psycopg://postgres@127.0.0.1:5432/test"
 _RECOVERED = re.compile(r"database reachable again after ([\d.]+) s \((\d+) failed attempts\)")

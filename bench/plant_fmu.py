@@ -1,4 +1,4 @@
-"""The exported controller with plant FMUs built from C (``tests/export/plant_fmus.py``): the
+"""The exported controller with plant FMUs built from C (``testsupport/plant_fmus.py``): the
 engine's two-mass plant (exact ZOH) and the same drive with shaft backlash (RK4), next to the
 engine's prediction for the same gains (Table 1's Structure 1 run 5, default scenario, T2n).
 
@@ -21,8 +21,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from bench.export_agreement import cpu_model
 from drivetune.export import describe_controller
 from drivetune.export.plant_fmu import verify_plant_fmu
-from tests.export.cases import CASES
-from tests.export.plant_fmus import plant_fmu
+from testsupport.export_cases import CASES
+from testsupport.plant_fmus import plant_fmu
 
 #: Backlash half-widths of the twist angle (p.u.·s); the rated shaft torque twists it by Tc.
 BACKLASH = (0.0, 0.0005, 0.002)

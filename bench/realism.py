@@ -1,7 +1,7 @@
 """The bench's imperfections (MODEL.md section 13): the integration scheme's accuracy, and cost.
 
 1. Accuracy of the Coulomb-friction scheme (Lawson's integrating-factor RK4,
-   ``engine/bench_kernel.py``) against the solve_ivp reference (``tests/reference_bench.py``)
+   ``engine/bench_kernel.py``) against the solve_ivp reference (``testsupport/reference_bench.py``)
    for 1, 2, 4 and 8 substeps per sample: max |Δ| over every recorded signal at T2n and 3·T2n.
 2. Cost per simulation of the bench kernel, one effect at a time and all together, against the
    default kernel (``run_batch``, the compiled loop alone, one thread), in paired rounds: each
@@ -34,8 +34,8 @@ from drivetune.engine.simulation import (  # noqa: E402
     run_batch,
     scenario_signals,
 )
-from tests.engine._cases import s1, s3  # noqa: E402
-from tests.reference_bench import bench_reference_of  # noqa: E402
+from testsupport.engine_cases import s1, s3  # noqa: E402
+from testsupport.reference_bench import bench_reference_of  # noqa: E402
 
 RATED_SPEED = 157.08
 SHORT = Scenario(horizon=0.3, load_time=0.15)

@@ -31,7 +31,7 @@ import numpy as np  # noqa: E402
 from drivetune.engine.problem import Problem  # noqa: E402
 from drivetune.engine.simulation import gains_vector, run_batch  # noqa: E402
 from drivetune.jobs.runner import execute_run  # noqa: E402
-from tests.engine._cases import s1  # noqa: E402
+from testsupport.engine_cases import s1  # noqa: E402
 
 TC = 0.0026
 SET = {"inertia": [1.0, 3.0, 6.0, 10.0], "plant.Tc": [0.5 * TC, TC, 2.0 * TC]}

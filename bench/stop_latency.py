@@ -39,8 +39,8 @@ import numpy as np  # noqa: E402
 
 from drivetune.engine.problem import Problem  # noqa: E402
 from drivetune.jobs.chunks import chunk_candidates  # noqa: E402
-from drivetune.service.process import ServeProcess  # noqa: E402
-from tests.helpers.stopping import (  # noqa: E402
+from testsupport.process import ServeProcess  # noqa: E402
+from testsupport.stopping import (  # noqa: E402
     API,
     ENV,
     long_study,

@@ -173,3 +173,175 @@ def test_every_public_engine_name_resolves() -> None:
 def test_the_shared_error_base_depends_on_nothing() -> None:
     assert imported_packages(PACKAGE / "errors.py") == set()
     assert imported_packages(PACKAGE / "callable_module.py") == set()
+
+
+# -- import cycles inside a package, and bench/ against tests/ ----------------------------------
+
+BENCH = ROOT / "bench"
+
+
+def module_name(path: Path, root: Path = ROOT) -> str:
+    """The dotted name of a module file under ``root`` (a package's ``__init__``: the package)."""
+    parts = list(path.relative_to(root).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _runtime_nodes(tree: ast.AST) -> list[ast.AST]:
+    """Every node of a module but those under ``if TYPE_CHECKING:`` (not imported at run time)."""
+    nodes: list[ast.AST] = []
+    stack = [tree]
+    while stack:
+        node = stack.pop()
+        nodes.append(node)
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, ast.If) and "TYPE_CHECKING" in ast.unparse(child.test):
+                stack.extend(child.orelse)
+            else:
+                stack.append(child)
+    return nodes
+
+
+def imported_modules(source: str, name: str, is_package: bool, known: set[str]) -> set[str]:
+    """The modules of ``known`` that module ``name`` imports at run time, at any depth
+    (module-level and function-level, absolute and relative; ``from a import b`` counts as
+    ``a.b`` when that is a module, else as ``a``)."""
+    found: set[str] = set()
+    for node in _runtime_nodes(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            targets = [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                parts = name.split(".") if is_package else name.split(".")[:-1]
+                parts = parts[: len(parts) - (node.level - 1)]
+                base = ".".join([*parts, *([node.module] if node.module else [])])
+            targets = [
+                f"{base}.{alias.name}" if f"{base}.{alias.name}" in known else base
+                for alias in node.names
+            ]
+        else:
+            continue
+        for target in targets:
+            while target and target not in known:
+                target = target.rpartition(".")[0]
+            if target:
+                found.add(target)
+    return found
+
+
+def import_graph(root: Path, package: str) -> dict[str, set[str]]:
+    """Module → the modules it imports, for every module of ``root/package``."""
+    paths = sorted((root / package).rglob("*.py"))
+    known = {module_name(p, root) for p in paths}
+    return {
+        module_name(p, root): imported_modules(
+            p.read_text(encoding="utf-8"), module_name(p, root), p.name == "__init__.py", known
+        )
+        for p in paths
+    }
+
+
+def intra_package_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The import cycles among the modules of one first-level package (``drivetune.jobs.*``):
+    strongly connected components of more than one module, or a module importing itself.
+    Imports of the first-level package itself (its ``__init__``) are not edges: every module
+    of a package imports it implicitly."""
+
+    def package(module: str) -> str:
+        return ".".join(module.split(".")[:2])
+
+    edges = {
+        m: {t for t in targets if t in graph and package(t) == package(m) and t != package(m)}
+        for m, targets in graph.items()
+    }
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found: list[list[str]] = []
+
+    def visit(v: str) -> None:  # Tarjan's strongly connected components
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(edges[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1 or v in edges[v]:
+                found.append(sorted(component))
+
+    for v in sorted(edges):
+        if v not in index:
+            visit(v)
+    return sorted(found)
+
+
+def bench_imports_of_tests(bench: Path = BENCH) -> list[str]:
+    """``bench/`` files that import anything from ``tests`` (shared support is in testsupport/)."""
+    broken = []
+    for path in sorted(bench.rglob("*.py")):
+        tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+        for node in ast.walk(tree):
+            names = (
+                [a.name for a in node.names]
+                if isinstance(node, ast.Import)
+                else [node.module or ""]
+                if isinstance(node, ast.ImportFrom) and node.level == 0
+                else []
+            )
+            if any(n == "tests" or n.startswith("tests.") for n in names):
+                broken.append(f"{path.relative_to(bench.parent)}:{node.lineno}")
+    return broken
+
+
+def test_no_import_cycles_inside_a_package() -> None:
+    assert intra_package_cycles(import_graph(ROOT, "drivetune")) == []
+
+
+def test_the_cycle_rule_finds_planted_cycles(tmp_path: Path) -> None:
+    jobs = tmp_path / "drivetune" / "jobs"
+    jobs.mkdir(parents=True)
+    for package in (tmp_path / "drivetune", jobs):
+        (package / "__init__.py").write_text("")
+    # a function-level import back, as the former jobs/threads.py <-> jobs/thread_settings.py
+    (jobs / "threads.py").write_text(
+        "def engine_threads():\n    from drivetune.jobs.thread_settings import Settings\n"
+    )
+    (jobs / "thread_settings.py").write_text("from drivetune.jobs.threads import LIMIT\n")
+    # a relative module-level cycle of three, and a pair under TYPE_CHECKING (no cycle)
+    (jobs / "a.py").write_text("from . import b\n")
+    (jobs / "b.py").write_text("from .c import x\n")
+    (jobs / "c.py").write_text("import drivetune.jobs.a\n")
+    (jobs / "d.py").write_text(
+        "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from . import e\n"
+    )
+    (jobs / "e.py").write_text("from drivetune.jobs import d\n")
+    graph = import_graph(tmp_path, "drivetune")
+    assert intra_package_cycles(graph) == [
+        ["drivetune.jobs.a", "drivetune.jobs.b", "drivetune.jobs.c"],
+        ["drivetune.jobs.thread_settings", "drivetune.jobs.threads"],
+    ]
+
+
+def test_bench_imports_nothing_from_tests() -> None:
+    assert bench_imports_of_tests() == []
+
+
+def test_the_bench_rule_finds_a_planted_import(tmp_path: Path) -> None:
+    bench = tmp_path / "bench"
+    bench.mkdir()
+    (bench / "fine.py").write_text("from testsupport.reference import x\nimport testsx\n")
+    (bench / "bad.py").write_text("import os\n\ndef f():\n    from tests.helpers import y\n")
+    (bench / "worse.py").write_text("import tests\n")
+    assert bench_imports_of_tests(bench) == ["bench/bad.py:4", "bench/worse.py:1"]

@@ -30,7 +30,8 @@ from drivetune.engine import (
     stability_sweep,
 )
 from drivetune.engine.paper import SELECTED_RUN, TABLE1
-from drivetune.jobs.threads import MAX_ENGINE_THREADS, engine_threads
+from drivetune.jobs.thread_limit import MAX_ENGINE_THREADS
+from drivetune.jobs.threads import engine_threads
 
 
 class _Error(ValueError):

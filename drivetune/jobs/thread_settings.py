@@ -6,7 +6,7 @@ from __future__ import annotations
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from drivetune.jobs.threads import MAX_ENGINE_THREADS
+from drivetune.jobs.thread_limit import MAX_ENGINE_THREADS
 
 
 class EngineThreadSettings(BaseSettings):

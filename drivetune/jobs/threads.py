@@ -8,17 +8,12 @@ can change it at any time.
 
 The setting's pydantic model lives in :mod:`drivetune.jobs.thread_settings` and loads on the
 first call of :func:`engine_threads`: ``drivetune objective --threads N`` starts without pydantic.
-That function-level import is the only edge back from here (``thread_settings`` imports
-``MAX_ENGINE_THREADS`` at module level), kept on purpose: importing this module never imports
-pydantic.
+Both take the bound from :mod:`drivetune.jobs.thread_limit`, so neither imports the other back.
 """
 
 from __future__ import annotations
 
 import os
-
-#: Largest accepted thread count (a typo such as 10000 is refused rather than obeyed).
-MAX_ENGINE_THREADS = 1024
 
 
 def available_cores() -> int:

@@ -21,7 +21,7 @@ from typing import Any
 
 import yaml
 
-from drivetune.service.process import drivetune_command
+from testsupport.process import drivetune_command
 
 ROOT = Path(__file__).resolve().parents[2]
 COMPOSE_FILE = ROOT / "docker-compose.yml"

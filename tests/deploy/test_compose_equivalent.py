@@ -27,7 +27,7 @@ from drivetune.jobs.db import make_engine, read_session
 from drivetune.jobs.migrate import is_current
 from drivetune.jobs.models import Run, RunHistory
 from drivetune.jobs.runner import run_study_in_process
-from tests.helpers.waiting import wait_until
+from testsupport.waiting import wait_until
 
 from .compose import ServiceProcess, load_compose, service_environment
 

@@ -25,10 +25,10 @@ from drivetune.jobs.queue import JobQueue
 from drivetune.jobs.runner import execute_run
 from drivetune.jobs.settings import JobSettings
 from drivetune.jobs.worker import Worker
-from drivetune.service.process import drivetune_command
 from tests.helpers.specs import study_spec
-from tests.helpers.waiting import wait_until
 from tests.jobs.doubles import fake_describe, fake_execute_run
+from testsupport.process import drivetune_command
+from testsupport.waiting import wait_until
 
 from .doubles import executing_count, silent_start_run, stop_events
 

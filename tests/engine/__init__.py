@@ -1,1 +1,1 @@
-"""Tests of drivetune.engine (the reference implementation lives in tests/reference.py)."""
+"""Tests of drivetune.engine (the reference implementation lives in testsupport/reference.py)."""

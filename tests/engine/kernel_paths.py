@@ -20,7 +20,7 @@ from drivetune.engine.parameters import Plant, Scenario
 from drivetune.engine.problem import Problem
 from drivetune.engine.simulation import LoopOptions, simulate
 from drivetune.engine.stability import stability_sweep
-from tests.engine._cases import PP1, PP2, s1, s3
+from testsupport.engine_cases import PP1, PP2, s1, s3
 
 #: 40 samples with the load step half-way: long enough for every branch, short enough to run
 #: interpreted in seconds.

@@ -1,7 +1,7 @@
 """The bench's imperfections (MODEL.md section 13) against their solve_ivp reference.
 
 Each effect alone, then all of them together with noise, at two inertias in one engine call:
-max |kernel − reference| ≤ 1e-6 p.u. on every recorded signal (tests/reference_bench.py).
+max |kernel − reference| ≤ 1e-6 p.u. on every recorded signal (testsupport/reference_bench.py).
 With every effect off the engine keeps its default kernel (tests/engine/test_problem_identity.py
 holds the bits); here the bench kernel itself, run with no effect, is checked against the default
 kernel, and every existing problem's canonical dict and hash are checked unchanged.
@@ -24,7 +24,7 @@ from drivetune.engine.simulation import (
     scenario_signals,
     simulate,
 )
-from tests.reference_bench import bench_reference_of
+from testsupport.reference_bench import bench_reference_of
 
 from ._cases import s1, s3
 

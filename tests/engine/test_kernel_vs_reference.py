@@ -1,4 +1,4 @@
-"""The compiled kernel against the slow reference (tests/reference.py): max |Δ| ≤ 1e-6 p.u.
+"""The compiled kernel against the slow reference (testsupport/reference.py): max |Δ| ≤ 1e-6 p.u.
 
 Every case runs at three inertias (T2 = 1, 3, 5·T2n) in one engine call, and each inertia
 against its own reference run (solve_ivp between samples), on all five recorded signals.
@@ -11,7 +11,7 @@ import pytest
 
 from drivetune.engine.parameters import Observer, Scenario
 from drivetune.engine.simulation import LoopOptions, scenario_signals, simulate
-from tests.reference import reference_response
+from testsupport.reference import reference_response
 
 from ._cases import PP1, PP2, PP3, s1, s2, s3
 

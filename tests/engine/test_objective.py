@@ -9,7 +9,7 @@ from drivetune.engine.parameters import GAIN_NAMES, ObjectiveWeights, Scenario
 from drivetune.engine.problem import Problem
 from drivetune.engine.simulation import LoopOptions, scenario_signals, simulate
 from tests.helpers.engine import score_gains
-from tests.reference import reference_objective
+from testsupport.reference import reference_objective
 
 from ._cases import PP1, PP2, PP3, s1, s2, s3
 

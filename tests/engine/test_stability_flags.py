@@ -1,7 +1,7 @@
 """Unstable and diverging gains: finite penalties and flags (MODEL.md sections 6 and 10).
 
 The stability oracle is the reference's own linearised sampled-data loop
-(``tests.reference.reference_loop_matrix``), first checked against the compiled loop.
+(``testsupport.reference.reference_loop_matrix``), first checked against the compiled loop.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from drivetune.engine.problem import Problem
 from drivetune.engine.simulation import simulate
 from drivetune.engine.stability import stability_sweep
 from tests.helpers.engine import score_gains
-from tests.reference import reference_loop_matrix, spectral_radius
+from testsupport.reference import reference_loop_matrix, spectral_radius
 
 from ._cases import PP1, PP2, PP3, TABLE1_S1, TABLE1_S3, gains, s1, s2, s3
 

@@ -19,16 +19,13 @@ from sqlalchemy.engine import make_url
 
 from drivetune.jobs import migrate
 from drivetune.jobs.db import make_engine
+from testsupport.postgres import postgres_base_url
 
-DEFAULT_POSTGRES_URL = "postgresql+psycopg://postgres@127.0.0.1:5432/test"
+__all__ = ["postgres_base_url"]  # the tests import it from here, beside the fixtures
+
 TABLES = (
     "bench_trials, bench_studies, reproduction_figures, reproductions, run_history, runs, studies"
 )
-
-
-def postgres_base_url() -> str:
-    """The PostgreSQL URL the tests use (without a schema)."""
-    return os.environ.get("DRIVETUNE_TEST_POSTGRES_URL", DEFAULT_POSTGRES_URL)
 
 
 def _postgres_required() -> bool:

@@ -26,7 +26,7 @@ from drivetune.jobs.runner import Executor, execute_run
 from drivetune.jobs.settings import JobSettings
 from drivetune.jobs.worker import start_worker_processes
 from tests.helpers.specs import study_spec
-from tests.helpers.waiting import wait_until
+from testsupport.waiting import wait_until
 
 from .doubles import fake_describe, fake_execute_run
 

@@ -18,7 +18,7 @@ import httpx
 import numpy as np
 import pytest
 
-from drivetune.service.process import ServeProcess, drivetune_command
+from testsupport.process import ServeProcess, drivetune_command
 
 pytestmark = pytest.mark.slow
 

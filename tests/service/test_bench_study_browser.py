@@ -15,7 +15,7 @@ from typing import Any
 import httpx
 import pytest
 
-from drivetune.service.process import ServeProcess
+from testsupport.process import ServeProcess
 
 from .test_bench_serve import run_testbench
 from .test_dashboard_browser import (  # noqa: F401  (the browser fixture)

@@ -24,7 +24,7 @@ from typing import Any
 import httpx
 import pytest
 
-from drivetune.service.process import ServeProcess
+from testsupport.process import ServeProcess
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 

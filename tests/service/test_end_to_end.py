@@ -21,8 +21,8 @@ import httpx
 import pytest
 
 from drivetune.engine import DEFAULT_BOUNDS
-from drivetune.service.process import ServeProcess, drivetune_command
 from drivetune.sse import parse_events
+from testsupport.process import ServeProcess, drivetune_command
 
 pytestmark = pytest.mark.slow
 

@@ -20,7 +20,6 @@ import httpx
 import numpy as np
 import pytest
 
-from drivetune.service.process import ServeProcess
 from tests.service.test_dashboard_browser import (
     API,
     SERVER_ENV,
@@ -30,6 +29,7 @@ from tests.service.test_dashboard_browser import (
     wait_for_true,
 )
 from tests.service.test_dashboard_browser import browser as browser  # the Chromium fixture
+from testsupport.process import ServeProcess
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 

@@ -17,8 +17,8 @@ from schemathesis.checks import not_a_server_error
 
 from drivetune.jobs.models import TERMINAL_STUDY_STATUSES
 from drivetune.service.api import create_app
-from drivetune.service.process import ServeProcess
 from tests.helpers.service import API, PROBLEM_JSON
+from testsupport.process import ServeProcess
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(600)]
 

@@ -17,8 +17,8 @@ import pytest
 
 from drivetune.service.api.admission import Admission
 from drivetune.service.http_protocol import FD_RESERVE, connection_limit
-from drivetune.service.process import ServeProcess
 from tests.helpers.service import API, PROBLEM_JSON
+from testsupport.process import ServeProcess
 
 
 def _scope(path: str = "/api/v1/studies", method: str = "GET") -> dict[str, Any]:

@@ -21,8 +21,8 @@ from drivetune.service.api import events
 from drivetune.service.api.deps import Database
 from drivetune.service.api.events import ProgressHub
 from drivetune.service.api.routes.health import healthz
-from drivetune.service.process import ServeProcess
 from tests.helpers.service import API, PROBLEM_JSON
+from testsupport.process import ServeProcess
 
 STUDY = {
     "problem": {"structure": 1},

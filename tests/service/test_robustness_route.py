@@ -13,9 +13,9 @@ from typing import Any
 import httpx
 import pytest
 
-from drivetune.service.process import ServeProcess
 from tests.helpers.cli import run_cli
 from tests.helpers.service import GAINS, PROBLEM_JSON
+from testsupport.process import ServeProcess
 
 pytestmark = pytest.mark.slow
 

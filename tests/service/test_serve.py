@@ -7,7 +7,6 @@ from pathlib import Path
 
 import pytest
 
-from drivetune.service.process import drivetune_command
 from drivetune.service.serve import (
     ServeError,
     bind_socket,
@@ -15,6 +14,7 @@ from drivetune.service.serve import (
     is_loopback,
     resolve_database_url,
 )
+from testsupport.process import drivetune_command
 
 
 @pytest.mark.parametrize("host", ["127.0.0.1", "127.0.0.2", "::1", "[::1]", "localhost"])

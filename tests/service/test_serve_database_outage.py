@@ -17,10 +17,10 @@ import httpx
 import pytest
 from sqlalchemy.engine import make_url
 
-from drivetune.service.process import ServeProcess
 from tests.helpers.databases import postgres_base_url
-from tests.helpers.waiting import wait_until
-from tests.jobs.tcp_proxy import TcpProxy, postgres_proxy
+from testsupport.process import ServeProcess
+from testsupport.tcp_proxy import TcpProxy, postgres_proxy
+from testsupport.waiting import wait_until
 
 pytestmark = [pytest.mark.slow, pytest.mark.postgres, pytest.mark.timeout(240)]
 

@@ -13,9 +13,9 @@ from pathlib import Path
 import httpx
 import pytest
 
-from drivetune.service.process import ServeProcess
 from tests.helpers.service import WRITE
-from tests.helpers.stopping import (
+from testsupport.process import ServeProcess
+from testsupport.stopping import (
     API,
     ENV,
     seconds_until_idle,

@@ -17,8 +17,8 @@ import numpy as np
 import psutil
 import pytest
 
-from drivetune.service.process import ServeProcess
 from tests.helpers.service import API, GAINS
+from testsupport.process import ServeProcess
 
 log = logging.getLogger(__name__)
 

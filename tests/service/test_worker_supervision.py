@@ -16,9 +16,9 @@ from fastapi.testclient import TestClient
 
 from drivetune.jobs.runner import execute_run
 from drivetune.service.api import create_app
-from drivetune.service.process import ServeProcess
 from drivetune.service.settings import ServiceSettings
 from drivetune.service.worker_status import WorkerCounts, write_counts
+from testsupport.process import ServeProcess
 
 API = "/api/v1"
 ENV = {

@@ -11,14 +11,12 @@ from __future__ import annotations
 
 from types import ModuleType
 
-from drivetune.jobs.errors import JobsError
+from drivetune.jobs.executors.unavailable import ExecutorUnavailable
+
+__all__ = ["EXECUTORS", "ExecutorUnavailable", "load_dask"]
 
 EXECUTORS: tuple[str, ...] = ("local", "dask")
 """Names accepted by ``drivetune worker --executor``."""
-
-
-class ExecutorUnavailable(JobsError, ValueError):
-    """An executor cannot be used here: its extra is missing or its cluster is unreachable."""
 
 
 def load_dask() -> ModuleType:

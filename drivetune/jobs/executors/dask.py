@@ -39,7 +39,7 @@ from distributed import Client, Event, Future, get_worker
 
 from drivetune.jobs.db import make_engine
 from drivetune.jobs.errors import InvalidJobArgument, RunStopped
-from drivetune.jobs.executors import ExecutorUnavailable
+from drivetune.jobs.executors.unavailable import ExecutorUnavailable
 from drivetune.jobs.outcome import RunOutcome
 from drivetune.jobs.queue import JobQueue
 from drivetune.jobs.runner import Executor, ProgressLike, RunCallback, execute_run

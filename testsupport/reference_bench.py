@@ -1,8 +1,8 @@
 """A slow, obvious reference of the sampled-data loop with the bench's imperfections.
 
-Written from ``shared/MODEL.md`` section 13 (the sibling of :mod:`tests.reference`, which holds
-the ideal loop), not from the compiled kernel: one gain set at one inertia, a Python loop over
-samples, and between samples the nonlinear continuous plant and the continuous observer
+Written from ``shared/MODEL.md`` section 13 (the sibling of :mod:`testsupport.reference`, which
+holds the ideal loop), not from the compiled kernel: one gain set at one inertia, a Python loop
+over samples, and between samples the nonlinear continuous plant and the continuous observer
 integrated together by ``scipy.integrate.solve_ivp`` (DOP853, tight tolerances) with the inputs
 held:
 
@@ -29,7 +29,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from tests.reference import (
+from testsupport.reference import (
     ATOL,
     RTOL,
     T1_NOMINAL,

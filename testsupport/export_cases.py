@@ -8,7 +8,7 @@ delay makes the loop unstable, MODEL.md section 2, and rounding differences then
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 from drivetune.engine import Observer, Problem, pole_placement_gains
 from drivetune.engine.paper import SELECTED_RUN, TABLE1
@@ -21,7 +21,7 @@ class Case:
     name: str
     structure: int
     gains: dict[str, float]
-    delay: str = "lag"
+    delay: Literal["lag", "transport"] = "lag"
     observer: dict[str, Any] = field(default_factory=dict)
 
     def problem(self) -> Problem:

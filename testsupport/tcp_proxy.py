@@ -13,7 +13,7 @@ from contextlib import contextmanager
 
 from sqlalchemy.engine import make_url
 
-from tests.helpers.databases import postgres_base_url
+from testsupport.postgres import postgres_base_url
 
 
 class TcpProxy:

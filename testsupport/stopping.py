@@ -13,13 +13,13 @@ from pathlib import Path
 from typing import Any
 
 import httpx
-import psutil
+import psutil  # type: ignore[import-untyped]  # no stubs pinned
 from sqlalchemy import create_engine, select
 
 from drivetune.jobs.models import Run
 from drivetune.optimizers import MAX_POPULATION
-from drivetune.service.process import ServeProcess
-from tests.helpers.waiting import wait_until
+from testsupport.process import ServeProcess
+from testsupport.waiting import wait_until
 
 API = "/api/v1"
 ENV = {"DRIVETUNE_API_TOKEN": "", "DRIVETUNE_POLL_SECONDS": "0.2"}

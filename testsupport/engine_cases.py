@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from drivetune.engine.paper import TABLE1
 from drivetune.engine.parameters import GAIN_NAMES
-from tests.reference import pole_placement
+from testsupport.reference import pole_placement
 
 #: Table 1 (typed once, in :mod:`drivetune.engine.paper`) as rows of numbers in gain order:
 #: Structure 1's kp, ki, k1, k4 and Structure 3's kp, ki, k1, k7, td of runs 1-12.
