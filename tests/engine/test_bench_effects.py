@@ -24,9 +24,8 @@ from drivetune.engine.simulation import (
     scenario_signals,
     simulate,
 )
+from testsupport.engine_cases import s1, s3
 from testsupport.reference_bench import bench_reference_of
-
-from ._cases import s1, s3
 
 TOLERANCE = 1e-6  # p.u., the acceptance bound
 INERTIAS = (1.0, 3.0)

@@ -11,9 +11,8 @@ import pytest
 
 from drivetune.engine.parameters import Observer, Scenario
 from drivetune.engine.simulation import LoopOptions, scenario_signals, simulate
+from testsupport.engine_cases import PP1, PP2, PP3, s1, s2, s3
 from testsupport.reference import reference_response
-
-from ._cases import PP1, PP2, PP3, s1, s2, s3
 
 TOLERANCE = 1e-6  # p.u., the acceptance bound (measured: below 1e-12)
 INERTIAS = (1.0, 3.0, 5.0)

@@ -9,9 +9,8 @@ from drivetune.engine.parameters import GAIN_NAMES, ObjectiveWeights, Scenario
 from drivetune.engine.problem import Problem
 from drivetune.engine.simulation import LoopOptions, scenario_signals, simulate
 from tests.helpers.engine import score_gains
+from testsupport.engine_cases import PP1, PP2, PP3, s1, s2, s3
 from testsupport.reference import reference_objective
-
-from ._cases import PP1, PP2, PP3, s1, s2, s3
 
 SHORT = Scenario(horizon=0.3, load_time=0.15)
 SHORT_NOISY = Scenario(horizon=0.3, load_time=0.15, noise_sigma=0.01, noise_seed=5)

@@ -9,8 +9,7 @@ import pytest
 from drivetune.engine.discretize import discrete_observer, observer_matrices
 from drivetune.engine.parameters import Observer, Plant, Scenario
 from drivetune.engine.simulation import LoopOptions, simulate
-
-from ._cases import (
+from testsupport.engine_cases import (
     PP1,
     PP2,
     PP3,

@@ -10,8 +10,7 @@ import pytest
 from drivetune.engine.parameters import ObjectiveWeights, Observer, Plant, Scenario
 from drivetune.engine.problem import Problem
 from drivetune.engine.simulation import scenario_signals, simulate
-
-from ._cases import s3
+from testsupport.engine_cases import s3
 
 PROBLEMS = [
     Problem(structure=1),

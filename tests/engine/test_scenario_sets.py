@@ -18,8 +18,7 @@ from drivetune.engine.problem import Problem
 from drivetune.engine.scenario_set import MAX_SCENARIOS, ScenarioSet
 from drivetune.engine.simulation import gains_vector, simulate
 from drivetune.engine.stability import stability_sweep
-
-from ._cases import s1, s3
+from testsupport.engine_cases import s1, s3
 
 SHORT = {"horizon": 1.0, "load_time": 0.5}
 #: Nine plants every candidate of :func:`candidates` runs stably on within SHORT's horizon.

@@ -14,9 +14,8 @@ from drivetune.engine.problem import Problem
 from drivetune.engine.simulation import simulate
 from drivetune.engine.stability import stability_sweep
 from tests.helpers.engine import score_gains
+from testsupport.engine_cases import PP1, PP2, PP3, TABLE1_S1, TABLE1_S3, gains, s1, s2, s3
 from testsupport.reference import reference_loop_matrix, spectral_radius
-
-from ._cases import PP1, PP2, PP3, TABLE1_S1, TABLE1_S3, gains, s1, s2, s3
 
 
 def row(structure: int, g: dict[str, float]) -> np.ndarray:

@@ -13,8 +13,7 @@ from drivetune.engine.parameters import ObjectiveWeights, Observer, Plant, Scena
 from drivetune.engine.problem import Problem
 from drivetune.engine.simulation import LoopOptions, gains_vector, simulate
 from tests.helpers.engine import score_gains
-
-from ._cases import s1, s3
+from testsupport.engine_cases import s1, s3
 
 
 def raises_naming(field: str):

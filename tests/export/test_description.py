@@ -13,8 +13,7 @@ import pytest
 from drivetune.engine import Observer, Problem
 from drivetune.engine.discretize import discrete_observer, euler, observer_matrices
 from drivetune.export import ExportError, describe_controller
-
-from .cases import RUN5
+from testsupport.export_cases import RUN5
 
 
 def test_structure_1_coefficients_are_the_gains_and_the_engines_zoh_observer() -> None:

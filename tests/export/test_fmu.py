@@ -21,8 +21,7 @@ from drivetune.export.verify import (
     verify,
 )
 from tests.helpers.cli import run_cli
-
-from .cases import CASES, NOISE_SEED, NOISE_SIGMA
+from testsupport.export_cases import CASES, NOISE_SEED, NOISE_SIGMA
 
 IDS = [case.name for case in CASES]
 

@@ -15,9 +15,8 @@ from drivetune.export.fmi import validate
 from drivetune.export.plant_fmu import PlantVariables, verify_plant_fmu
 from drivetune.export.verify import DOUBLE_TOLERANCE, VerificationError
 from tests.helpers.cli import run_cli
-
-from .cases import CASES, NOISE_SIGMA
-from .plant_fmus import plant_fmu, with_binary
+from testsupport.export_cases import CASES, NOISE_SIGMA
+from testsupport.plant_fmus import plant_fmu, with_binary
 
 S1_RUN5 = CASES[0]
 GAINS = ",".join(f"{k}={v!r}" for k, v in S1_RUN5.gains.items())

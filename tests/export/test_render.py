@@ -13,8 +13,7 @@ from drivetune.engine.paper import TABLE1
 from drivetune.export import CITATION, ExportError, describe_controller, render
 from drivetune.export.numbers import c_literal
 from drivetune.export.verify import load_python
-
-from .cases import CASES, RUN5
+from testsupport.export_cases import CASES, RUN5
 
 
 def _transport():

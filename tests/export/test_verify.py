@@ -31,8 +31,7 @@ from drivetune.export.verify import (
     plant_step_matrices,
     verify,
 )
-
-from .cases import CASES, NOISE_SEED, NOISE_SIGMA, RUN5
+from testsupport.export_cases import CASES, NOISE_SEED, NOISE_SIGMA, RUN5
 
 TABLE_RUN10 = TABLE1[3][9]
 ALL = (("c", "double"), ("c", "float"), ("python", "double"))

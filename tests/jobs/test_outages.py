@@ -28,10 +28,10 @@ from drivetune.jobs.settings import JobSettings
 from drivetune.jobs.worker import start_worker_processes
 from tests.helpers.databases import postgres_base_url
 from tests.helpers.specs import study_spec
+from testsupport.tcp_proxy import TcpProxy, postgres_proxy
 from testsupport.waiting import wait_until
 
 from .doubles import fake_describe, fake_execute_run
-from .tcp_proxy import TcpProxy, postgres_proxy
 
 pytestmark = [pytest.mark.slow, pytest.mark.postgres, pytest.mark.timeout(240)]
 

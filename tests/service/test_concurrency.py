@@ -96,7 +96,7 @@ def test_database_threads_bound_the_transactions_running_at_once(db_url: str) ->
             with lock:
                 running += 1
                 peak = max(peak, running)
-            time.sleep(0.005)  # hold it a little, so that the requests overlap
+            time.sleep(0.005)  # a hold, not an ordering: a third checkout in it would be seen
 
         def checkin(*_: object) -> None:
             nonlocal running
@@ -122,11 +122,18 @@ def test_reads_do_not_wait_behind_a_write_that_waits_for_the_write_lock(sqlite_u
     with TestClient(app, raise_server_exceptions=False) as client:
         client.post(f"{API}/studies", json=study_spec(runs=2)).raise_for_status()
         other = make_engine(sqlite_url)
+        writing = threading.Event()
+
+        def on_statement(_conn: object, _cursor: object, statement: str, *_: object) -> None:
+            if statement.startswith("BEGIN IMMEDIATE"):
+                writing.set()
+
+        event.listen(app.state.database.engine, "before_cursor_execute", on_statement)
         with write_engine(other).connect() as holder:
             holder.exec_driver_sql("SELECT 1")  # BEGIN IMMEDIATE: the write lock is taken
             with ThreadPoolExecutor(max_workers=1) as pool:
                 write = pool.submit(client.post, f"{API}/studies", json=study_spec(runs=2))
-                time.sleep(0.3)  # the write now waits for the lock in its thread
+                assert writing.wait(10)  # the write now waits for the lock in its thread
                 started = time.monotonic()
                 assert client.get(f"{API}/studies").status_code == 200
                 assert time.monotonic() - started < 2.0

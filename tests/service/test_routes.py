@@ -156,13 +156,13 @@ def test_events_stream_progress_then_end_for_a_finished_study(
 
 def test_events_follow_a_running_study_until_it_ends(client: TestClient, db_url: str) -> None:
     import threading
-    import time
 
     study = submit(client, study_spec(runs=2))
     lease = claim_one(db_url)
+    followed = threading.Event()  # the stream is open and its first event arrived
 
     def finish_later() -> None:
-        time.sleep(0.4)
+        assert followed.wait(30)
         finish_runs(db_url, [0.3])  # the other run
         from drivetune.jobs.db import make_engine
         from drivetune.jobs.queue import JobQueue
@@ -174,8 +174,11 @@ def test_events_follow_a_running_study_until_it_ends(client: TestClient, db_url:
 
     worker = threading.Thread(target=finish_later)
     worker.start()
+    events = []
     with client.stream("GET", f"{API}/studies/{study['id']}/events") as response:
-        events = list(parse_events(response.iter_lines()))
+        for sent in parse_events(response.iter_lines()):
+            events.append(sent)
+            followed.set()
     worker.join()
     kinds = [e.event for e in events]
     assert kinds[-1] == "end" and kinds.count("end") == 1

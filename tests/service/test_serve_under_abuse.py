@@ -94,7 +94,7 @@ def _dribble(connection: socket.socket) -> None:
     connection.sendall(b"GET /healthz HTTP/1.1\r\nHost: test\r\n")
     for byte in b"X-Slow: 1\r\n" * 2:
         connection.sendall(bytes([byte]))
-        time.sleep(0.25)
+        time.sleep(0.25)  # the slowness is the attack tested, not an ordering
 
 
 @pytest.mark.parametrize(
@@ -221,17 +221,19 @@ def test_a_flood_of_expensive_analyses_leaves_healthz_fast_and_cpu_idle_after(
     prober = subprocess.Popen(
         [sys.executable, "-c", PROBER, host, str(port), "6.5"], stdout=subprocess.PIPE, text=True
     )
-    time.sleep(0.5)  # the prober is connected
+    assert prober.stdout is not None
+    first = prober.stdout.readline()  # the prober is connected and has had its first answer
     statuses = asyncio.run(_flood(serve.url, clients=32, seconds=6.0))
     left = time.monotonic()
     output, _ = prober.communicate(timeout=30)
     assert prober.returncode == 0
-    health = [float(line) for line in output.split()]
+    health = [float(line) for line in (first + output).split()]
     assert statuses.get(503, 0) > 0, statuses  # the pool was full and said so
     assert set(statuses) <= {200, 503}, statuses
     p99 = float(np.percentile(health, 99))
     assert len(health) > 50 and p99 < 100.0, f"/healthz p99 {p99:.1f} ms over {len(health)}"
-    # Within the per-request limit of the clients leaving, the analyses have stopped.
+    # Within the per-request limit of the clients leaving, the analyses have stopped: the
+    # sleeps are that limit elapsing and the window the idle CPU is measured over.
     time.sleep(max(0.0, left + ANALYSIS_LIMIT - time.monotonic()))
     before = _tree_cpu_seconds(serve.pid)
     time.sleep(2.0)
