@@ -9,13 +9,13 @@ import numpy as np
 from drivetune.engine import LoopOptions, Observer, Plant, Scenario, simulate
 from drivetune.engine.problem import Problem
 
-GAINS = {"kp": 2.0, "ki": 20.0, "k1": 0.1}
+GAINS = {"kp": 2.0, "ki": 20.0, "k1": 0.1, "k4": 0.01}
 
 
 def _problem() -> Problem:
     return Problem(
         structure=1,
-        plant=dataclasses.replace(Plant(), T2=0.5),
+        plant=dataclasses.replace(Plant(), T2n=0.5),
         observer=Observer(omega=60.0),
         scenario=Scenario(wref=0.4),
         delay="transport",
