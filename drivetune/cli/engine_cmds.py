@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from drivetune.cli.arguments import finite_number, integer_in
-from drivetune.cli.candidates import read_by_row, read_candidates, score_candidates
+from drivetune.cli.candidates import score_candidates
 from drivetune.cli.output import ScoresJsonWriter, emit_json, format_table
 from drivetune.cli.problem_file import add_problem_argument, structure_of
 from drivetune.engine import (
@@ -141,16 +141,6 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     print(f"Structure {problem.structure}, T2 = {args.t2_scale:g}·T2n, ωr = {scenario.wref:g} p.u.")
     print(format_table(["metric", "value"], [[k, v] for k, v in metrics.items()]))
     return 0
-
-
-def _read_candidates(path: str, structure: int) -> np.ndarray:
-    """The CSV's candidates as an ``(n, d)`` array in gain order (:mod:`.candidates`)."""
-    return read_candidates(path, structure)
-
-
-def _read_candidates_by_row(path: str, structure: int) -> np.ndarray:
-    """The same, read row by row: a bad value raises naming its line."""
-    return read_by_row(path, structure)
 
 
 def _problem(args: argparse.Namespace) -> Problem:

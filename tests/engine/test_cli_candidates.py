@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from drivetune.cli.engine_cmds import _read_candidates, _read_candidates_by_row
+from drivetune.cli.candidates import read_by_row, read_candidates
 from drivetune.jobs.threads import available_cores, engine_threads
 from tests.engine.test_cli_engine import run_cli
 
@@ -25,9 +25,9 @@ def candidates_csv(tmp_path):
 
 def test_fast_reader_gives_the_row_reader_numbers(candidates_csv):
     path, expected = candidates_csv
-    fast = _read_candidates(str(path), 1)
+    fast = read_candidates(str(path), 1)
     np.testing.assert_array_equal(fast, expected)
-    np.testing.assert_array_equal(_read_candidates_by_row(str(path), 1), fast)
+    np.testing.assert_array_equal(read_by_row(str(path), 1), fast)
 
 
 @pytest.mark.parametrize(
