@@ -57,6 +57,7 @@ def _bench_module(name: str):
 
 
 import numpy as np  # noqa: E402
+from numba import config as numba_config  # noqa: E402
 from numba import njit  # noqa: E402
 
 from drivetune.cli.candidates import CHUNK_ROWS  # noqa: E402
@@ -613,7 +614,7 @@ def main() -> int:
 
     # 2. vector width
     report["kernel_packed_fma"] = registers
-    report["numba_cpu_features_set"] = kernels.numba_config.CPU_FEATURES is not None
+    report["numba_cpu_features_set"] = numba_config.CPU_FEATURES is not None
     target = (
         "with -prefer-256-bit, i.e. 512-bit preferred"
         if report["numba_cpu_features_set"]
@@ -628,7 +629,7 @@ def main() -> int:
     if "avx512f" not in features:
         log(
             "  no AVX-512 on this CPU: 256-bit vectors are the widest, and "
-            "kernels.prefer_512_bit_vectors() leaves numba's target alone"
+            "target.prefer_512_bit_vectors() leaves numba's target alone"
         )
     elif not args.quick:
         engine_width = rates(kernel_only(problem, 1), 256, args.repeats, rng, problem)["cpu"]

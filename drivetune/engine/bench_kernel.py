@@ -33,6 +33,7 @@ import math
 import numpy as np
 from numba import njit
 
+from drivetune.engine import target
 from drivetune.engine.kernels import (
     FLOAT_FLAGS,
     N_LANE_STATS,
@@ -44,6 +45,9 @@ from drivetune.engine.kernels import (
     _torque,
     lane_rows,
 )
+
+# numba fixes its target at the first @njit decoration, which is at import: set it before.
+target.prefer_512_bit_vectors()
 
 
 @njit(cache=True, nogil=True, fastmath=FLOAT_FLAGS)

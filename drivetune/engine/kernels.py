@@ -36,10 +36,10 @@ from __future__ import annotations
 
 import math
 
-import llvmlite.binding as llvm
 import numpy as np
-from numba import config as numba_config
 from numba import njit
+
+from drivetune.engine import target
 
 #: Index of each recorded signal in the ``record`` array.
 REC_W1, REC_W2, REC_ME, REC_MS, REC_MS_HAT = 0, 1, 2, 3, 4
@@ -63,27 +63,8 @@ PEAK_STRIDE = 8
 FLOAT_FLAGS = {"contract"}
 
 
-def prefer_512_bit_vectors() -> bool:
-    """Let LLVM use 512-bit vectors on AVX-512 hosts (it prefers 256 bits by default).
-
-    A compile-time choice for this process's numba target, made once at import before the
-    first compile (numba keys its cache by the target features, so cached code always matches
-    the host); an operator's own ``NUMBA_CPU_FEATURES`` is left alone, and on a host without
-    AVX-512 nothing changes. Every benchmark prints the width the kernel was compiled to
-    (``bench/provenance.py`` reads it from the compiled code); the measured effect of the
-    choice, per machine, is in ``bench/results/engine.txt`` and its git history. Returns
-    whether the preference was set.
-    """
-    if numba_config.CPU_FEATURES is not None:
-        return False
-    features = llvm.get_host_cpu_features().flatten()
-    if "+avx512f" not in features.split(","):
-        return False
-    numba_config.CPU_FEATURES = features + ",-prefer-256-bit"
-    return True
-
-
-prefer_512_bit_vectors()
+# numba fixes its target at the first @njit decoration, which is at import: set it before.
+target.prefer_512_bit_vectors()
 
 
 @njit(cache=True, nogil=True, fastmath=FLOAT_FLAGS)

@@ -19,6 +19,8 @@ import math
 import numpy as np
 from numba import njit
 
+from drivetune.engine import target
+
 BASE_STATES = 10
 #: Largest loop the dense analysis takes: 10 states plus a transport delay of up to 2038 samples
 #: (1.02 s at Ts = 0.5 ms). Its eigenvalues cost O(size³) — about 1.2 s at 2010 states on this
@@ -27,6 +29,10 @@ BASE_STATES = 10
 MAX_LOOP_STATES = 2048
 W1, W2, MS, O1, O2, O3, O4, ME, YP, Z = range(BASE_STATES)
 SQUARINGS = 16
+
+
+# numba fixes its target at the first @njit decoration, which is at import: set it before.
+target.prefer_512_bit_vectors()
 
 
 @njit(cache=True)

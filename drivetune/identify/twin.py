@@ -24,9 +24,13 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from drivetune.engine import target
 from drivetune.engine.bench_kernel import _affine, _lawson_step
 from drivetune.engine.discretize import bench_plant_matrices, zoh
 from drivetune.engine.simulation import COULOMB_SUBSTEPS
+
+# numba fixes its target at the first @njit decoration, which is at import: set it before.
+target.prefer_512_bit_vectors()
 
 #: The parameters :func:`~drivetune.identify.fit.identify` can fit, in this order: the time
 #: constants (fitted in logarithms) and the damping and friction coefficients (fitted as they
