@@ -61,7 +61,7 @@ from numba import config as numba_config  # noqa: E402
 from numba import njit  # noqa: E402
 
 from drivetune.cli.candidates import CHUNK_ROWS  # noqa: E402
-from drivetune.engine import Problem, kernels  # noqa: E402
+from drivetune.engine import Problem  # noqa: E402
 from drivetune.engine.blocks import DEFAULT_BLOCK  # noqa: E402
 from drivetune.engine.simulation import gain_matrix, run_batch  # noqa: E402
 from drivetune.jobs.threads import available_cores  # noqa: E402
@@ -331,10 +331,8 @@ def kernel_limit(
 
 def vectorised_loops() -> list[tuple[str, dict[str, int]]]:
     """Each single-block vector loop of a fresh compile: its vector instruction counts."""
-    fresh = njit(nogil=True, fastmath=kernels.FLOAT_FLAGS)(kernels.closed_loop.py_func)
-    _run_fresh(fresh)
     found = []
-    for asm in fresh.inspect_asm().values():
+    for asm in provenance.kernel_assembly():
         lines = asm.splitlines()
         labels = {
             line.rstrip(":"): i for i, line in enumerate(lines) if re.match(r"^\.LBB\S+:$", line)
@@ -370,22 +368,6 @@ def vectorised_loops() -> list[tuple[str, dict[str, int]]]:
                     counts["logic"] += 1
             found.append((jump.group(1), dict(counts)))
     return found
-
-
-def _run_fresh(fresh) -> None:
-    """Run one default-problem batch through a freshly compiled (uncached) kernel."""
-    problem = Problem(structure=1)
-    X = gain_matrix(1, problem.bounds_array.mean(axis=1)[None, :])
-    original = kernels.closed_loop
-    kernels.closed_loop = fresh
-    try:
-        run_batch(
-            1,
-            X,
-            **problem.loop_arguments,
-        )
-    finally:
-        kernels.closed_loop = original
 
 
 def rates(evaluate, batch: int, repeats: int, rng: np.random.Generator, problem: Problem) -> dict:

@@ -29,8 +29,10 @@ from numba import njit, prange  # noqa: E402
 from drivetune.engine import Problem, kernels  # noqa: E402
 from drivetune.engine.blocks import DEFAULT_BLOCK, block_ranges  # noqa: E402
 from drivetune.engine.simulation import (  # noqa: E402
+    ClosedLoopCall,
     controller_coefficients,
     gain_matrix,
+    kernel_arguments,
     loop_matrices,
     run_batch,
     scenario_signals,
@@ -39,64 +41,21 @@ from drivetune.jobs.threads import available_cores  # noqa: E402
 
 
 @njit(parallel=True, nogil=True)
-def prange_blocks(
-    starts,
-    stops,
-    ctrl,
-    delay,
-    phi,
-    gam,
-    inv_t2,
-    obs_a,
-    obs_b,
-    wref,
-    load,
-    noise,
-    Ts,
-    T1,
-    Tc,
-    limit,
-    tail_start,
-    sums,
-    peak,
-    tail,
-):
+def prange_blocks(starts, stops, ctrl, delay, shared, sums, peak, tail):
+    """The engine's kernel on every block in a ``prange``, as :func:`run_batch` runs it on a
+    pool: the block's own outputs, copied out after (``shared``: :attr:`ClosedLoopCall.shared`)."""
     for b in prange(starts.size):
         a, z = starts[b], stops[b]
         s = np.zeros((kernels.N_TERMS, z - a))
-        p = np.zeros((phi.shape[0], z - a))
-        t = np.zeros((phi.shape[0], z - a))
+        p = np.zeros((peak.shape[0], z - a))
+        t = np.zeros((tail.shape[0], z - a))
         kernels.closed_loop(
-            np.ascontiguousarray(ctrl[:, a:z]),
-            delay[a:z].copy(),
-            phi,
-            gam,
-            inv_t2,
-            obs_a,
-            obs_b,
-            wref,
-            load,
-            noise,
-            Ts,
-            T1,
-            Tc,
-            limit,
-            False,
-            False,
-            False,
-            False,
-            tail_start,
-            s,
-            p,
-            t,
-            np.zeros((1, 1, 1, 1)),
-            False,
-            False,  # per_lane: the nominal objective needs no per-lane terms
-            0,
-            0.0,
-            np.zeros((kernels.N_LANE_TERMS, 1, 1)),
-            np.zeros((kernels.N_LANE_STATS, 1, 1)),
-        )
+            *kernel_arguments(
+                shared, np.ascontiguousarray(ctrl[:, a:z]), delay[a:z].copy(), s, p, t,
+                np.zeros((1, 1, 1, 1)), np.zeros((kernels.N_LANE_TERMS, 1, 1)),
+                np.zeros((kernels.N_LANE_STATS, 1, 1)),
+            )
+        )  # fmt: skip
         sums[:, a:z] = s
         peak[:, a:z] = p
         tail[:, a:z] = t
@@ -118,8 +77,14 @@ def main() -> int:
     )
     ctrl, delay = controller_coefficients(1, X, sc.Ts, "lag")
     wref, load, noise = scenario_signals(sc, 2)
+    call = ClosedLoopCall(
+        phi, gam, inv_t2, obs_a, obs_b, wref, load, noise, sc.Ts, problem.plant.T1,
+        problem.plant.Tc, problem.plant.torque_limit, ideal=False, transport=False,
+        filtered=False, squared=False,
+        tail_start=int(math.floor(sc.steps * (1.0 - problem.tail_fraction))), do_record=False,
+        per_lane=False, settle_end=0, band=0.0, with_stats=True,
+    )  # fmt: skip
     ranges = np.array(block_ranges(args.batch, DEFAULT_BLOCK, threads))
-    tail_start = int(math.floor(sc.steps * (1.0 - problem.tail_fraction)))
     outs = [
         np.zeros((kernels.N_TERMS, args.batch)),
         np.zeros((2, args.batch)),
@@ -127,26 +92,7 @@ def main() -> int:
     ]
 
     def with_prange() -> None:
-        prange_blocks(
-            ranges[:, 0].copy(),
-            ranges[:, 1].copy(),
-            ctrl,
-            delay,
-            phi,
-            gam,
-            inv_t2,
-            obs_a,
-            obs_b,
-            wref,
-            load,
-            noise,
-            sc.Ts,
-            problem.plant.T1,
-            problem.plant.Tc,
-            problem.plant.torque_limit,
-            tail_start,
-            *outs,
-        )
+        prange_blocks(ranges[:, 0].copy(), ranges[:, 1].copy(), ctrl, delay, call.shared, *outs)
 
     def with_pool() -> None:
         run_batch(

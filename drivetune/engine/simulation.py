@@ -10,8 +10,10 @@ import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numba.extending import register_jitable
 
 from drivetune.engine import bench_kernel, kernels
 from drivetune.engine.blocks import block_ranges, check_block, check_threads, run_blocks
@@ -281,6 +283,72 @@ def lane_matrices(
     return phi, gam, inv_t2, obs_a, obs_b
 
 
+@register_jitable
+def kernel_arguments(  # type: ignore[no-untyped-def]
+    shared, ctrl, delay_steps, sums, peak_speed, tail_torque, record, lane_sums, lane_stats
+):
+    """:func:`.kernels.closed_loop`'s positional arguments for one block: its candidates and
+    outputs placed among the inputs every block shares (``shared``, :attr:`ClosedLoopCall.shared`).
+    Plain Python and compiled alike (a benchmark calls the kernel from a numba ``prange``)."""
+    return (
+        ctrl, delay_steps, *shared[:17], sums, peak_speed, tail_torque, record, *shared[17:21],
+        lane_sums, lane_stats, shared[21],
+    )  # fmt: skip
+
+
+@dataclass(frozen=True)
+class ClosedLoopCall:
+    """The inputs every block of a batch shares in :func:`.kernels.closed_loop` (its parameters
+    of the same names, in its order); :meth:`arguments` adds a block's candidates and outputs
+    (:func:`kernel_arguments`), so :func:`run_batch` and the benchmarks state the call once."""
+
+    phi: np.ndarray
+    gam: np.ndarray
+    inv_t2: np.ndarray
+    obs_a: np.ndarray
+    obs_b: np.ndarray
+    wref: np.ndarray
+    load: np.ndarray
+    noise: np.ndarray
+    Ts: float
+    T1: float
+    Tc: float
+    torque_limit: float
+    ideal: bool
+    transport: bool
+    filtered: bool
+    squared: bool
+    tail_start: int
+    do_record: bool
+    per_lane: bool
+    settle_end: int
+    band: float
+    with_stats: bool
+
+    @property
+    def shared(self) -> tuple[Any, ...]:
+        """The fields, in order (the ``shared`` of :func:`kernel_arguments`)."""
+        return tuple(getattr(self, field.name) for field in dataclasses.fields(self))
+
+    def arguments(
+        self,
+        ctrl: np.ndarray,
+        delay_steps: np.ndarray,
+        sums: np.ndarray,
+        peak_speed: np.ndarray,
+        tail_torque: np.ndarray,
+        record: np.ndarray,
+        lane_sums: np.ndarray,
+        lane_stats: np.ndarray,
+    ) -> tuple[Any, ...]:
+        """The kernel's positional arguments for one block."""
+        arguments: tuple[Any, ...] = kernel_arguments(
+            self.shared, ctrl, delay_steps, sums, peak_speed, tail_torque, record, lane_sums,
+            lane_stats,
+        )  # fmt: skip
+        return arguments
+
+
 def run_batch(
     structure: int,
     X: np.ndarray,
@@ -357,6 +425,11 @@ def run_batch(
         *_, obs_a, obs_b = loop_matrices(plant, observer, scenario.Ts, scales[:1])
     else:
         phi, gam, inv_t2, obs_a, obs_b = lane_matrices(plant, observer, scenario.Ts, scales, lanes)
+        call = ClosedLoopCall(
+            phi, gam, inv_t2, obs_a, obs_b, wref, load, noise, scenario.Ts, plant.T1, plant.Tc,
+            plant.torque_limit, options.ideal_feedback, transport, structure != 1, squared,
+            tail_start, record, per_lane, settle_end, band, with_stats,
+        )  # fmt: skip
 
     def run(start: int, stop: int) -> None:
         size = stop - start
@@ -380,11 +453,10 @@ def run_batch(
             )  # fmt: skip
         else:
             kernels.closed_loop(
-                block_ctrl, block_delay, phi, gam, inv_t2, obs_a, obs_b, wref, load, noise,
-                scenario.Ts, plant.T1, plant.Tc, plant.torque_limit, options.ideal_feedback,
-                transport, structure != 1, squared, tail_start, block_sums, block_peak,
-                block_tail, block_record, record, per_lane, settle_end, band, block_lanes,
-                block_stats, with_stats,
+                *call.arguments(
+                    block_ctrl, block_delay, block_sums, block_peak, block_tail, block_record,
+                    block_lanes, block_stats,
+                )
             )  # fmt: skip
         out.sums[:, start:stop] = block_sums
         out.peak_speed[:, start:stop] = block_peak
