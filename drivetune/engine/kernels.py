@@ -167,6 +167,9 @@ def closed_loop(
     inv_t1 = 1.0 / T1
 
     # Loops are split (fission) so that each touches few arrays: LLVM then vectorises them.
+    # One body, its steps numbered as in the module docstring, not helpers: the same steps as
+    # inline njit helpers were bitwise equal but 0.86x as fast (their array arguments add 32
+    # reference-count calls to the IR; bench/kernel_ab.py --rev main --rounds 5, 2026-12-20).
     for k in range(N):
         wr = wref[k]
         ml = load[k]
