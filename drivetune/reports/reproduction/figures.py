@@ -46,23 +46,23 @@ def _label(name: str) -> str:
 def observer_figure(evidence: Evidence, out_dir: Path) -> Path:
     """Fig. 6c,d: the observer's error poles and the settling/noise trade-off over ωo."""
     fig, (poles, tradeoff) = plt.subplots(1, 2, figsize=(9, 3.6))
-    for row in evidence.observer["poles"]:
-        poles.scatter([row["max_real"]], [0.0], marker="x")
-        poles.annotate(f"{row['omega']:g}", (row["max_real"], 0.0), fontsize=7, rotation=60)
+    for row in evidence.observer.poles:
+        poles.scatter([row.max_real], [0.0], marker="x")
+        poles.annotate(f"{row.omega:g}", (row.max_real, 0.0), fontsize=7, rotation=60)
     poles.axvline(0.0, color="k", lw=0.8)
     poles.set_xlabel("Re (1/s): the repeated root of (18)")
     poles.set_yticks([])
     poles.set_title("Fig. 6c: observer poles over ωo")
-    rows = [r for r in evidence.observer["tradeoff"] if r["settling_time"] is not None]
-    tradeoff.plot([r["rms_error"] for r in rows], [r["settling_time"] for r in rows], "o-")
+    rows = [r for r in evidence.observer.tradeoff if r.settling_time is not None]
+    tradeoff.plot([r.rms_error for r in rows], [r.settling_time for r in rows], "o-")
     for r in rows:
-        tradeoff.annotate(f"{r['omega']:g}", (r["rms_error"], r["settling_time"]), fontsize=7)
-    knee = evidence.observer["knee_omega"]
+        tradeoff.annotate(f"{r.omega:g}", (r.rms_error, r.settling_time), fontsize=7)
+    knee = evidence.observer.knee_omega
     for r in rows:
-        if r["omega"] == knee:
-            tradeoff.plot(r["rms_error"], r["settling_time"], "s", ms=10, mfc="none", label="knee")
-        if r["omega"] == 90.0:
-            tradeoff.plot(r["rms_error"], r["settling_time"], "*", ms=12, label="paper: 90")
+        if r.omega == knee:
+            tradeoff.plot(r.rms_error, r.settling_time, "s", ms=10, mfc="none", label="knee")
+        if r.omega == 90.0:
+            tradeoff.plot(r.rms_error, r.settling_time, "*", ms=12, label="paper: 90")
     tradeoff.legend(fontsize=7)
     tradeoff.set_xlabel("RMS error of m̂s with 2 % noise (p.u.)")
     tradeoff.set_ylabel("settling time of m̂s (s)")

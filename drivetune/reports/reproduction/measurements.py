@@ -192,8 +192,8 @@ class Evidence:
     """Everything measured for one reproduction; the claims read their checks from here."""
 
     config: ReproductionConfig
-    pole_placement: dict[int, dict[str, Any]]
-    observer: dict[str, Any]
+    pole_placement: dict[int, PolePlacement]
+    observer: ObserverAnalysis
     fig7: dict[int, dict[str, Any]]
     table1: dict[int, list[dict[str, Any]]]
     tuned: dict[int, dict[str, Any]]
@@ -229,24 +229,69 @@ class Evidence:
         return run
 
 
-def pole_placement() -> dict[int, dict[str, Any]]:
+@dataclass(frozen=True)
+class PolePlacement:
+    """Eqs. (9)-(16)'s gains for one structure and the roots of (6)/(7) against those of (8)."""
+
+    gains: dict[str, float]
+    #: Roots of (6)/(7) with the gains, as (real, imaginary).
+    poles: tuple[tuple[float, float], ...]
+    #: Roots of the desired polynomial (8), as (real, imaginary).
+    desired: tuple[tuple[float, float], ...]
+    #: Largest distance of a root of (6)/(7) from the nearest root of (8), / ωrf.
+    max_distance: float
+
+
+@dataclass(frozen=True)
+class ObserverPoles:
+    """The error poles of (18) at one observer bandwidth ``omega`` (ξo = 1)."""
+
+    omega: float
+    #: Largest real part of a root (negative: every root in the left half-plane).
+    max_real: float
+    #: Largest distance of a root from the repeated root −ωo, / ωo.
+    max_distance: float
+
+
+@dataclass(frozen=True)
+class TradeoffPoint:
+    """One bandwidth of Fig. 6d's trade-off (:func:`drivetune.engine.observer_tradeoff`)."""
+
+    omega: float
+    #: Settling time of m̂s after a torque step (s); None when it never settles.
+    settling_time: float | None
+    #: Steady-state RMS error of m̂s with the measurement noise (p.u.).
+    rms_error: float
+
+
+@dataclass(frozen=True)
+class ObserverAnalysis:
+    """Fig. 6: the observer's error poles and its settling/noise trade-off over ωo."""
+
+    poles: tuple[ObserverPoles, ...]
+    tradeoff: tuple[TradeoffPoint, ...]
+    #: The ωo nearest the trade-off's ideal corner (:func:`tradeoff_knee`), None below 2 points.
+    knee_omega: float | None
+
+
+def pole_placement() -> dict[int, PolePlacement]:
     """Gains of eqs. (9)-(16) and the roots of (6)/(7) against those of (8), per structure."""
     desired = np.roots(desired_polynomial(POLE_OMEGA, POLE_XI))
-    out: dict[int, dict[str, Any]] = {}
+    out: dict[int, PolePlacement] = {}
     for structure in (1, 2):
         gains = pole_placement_gains(structure, POLE_OMEGA, POLE_XI)
         poles = np.roots(characteristic_polynomial(structure, gains))
         distance = max(float(np.min(np.abs(desired - p))) for p in poles) / POLE_OMEGA
-        out[structure] = {
-            "gains": gains,
-            "poles": [[float(p.real), float(p.imag)] for p in poles],
-            "desired": [[float(p.real), float(p.imag)] for p in desired],
-            "max_distance": distance,
-        }
+        out[structure] = PolePlacement(
+            gains=gains,
+            poles=tuple((float(p.real), float(p.imag)) for p in poles),
+            desired=tuple((float(p.real), float(p.imag)) for p in desired),
+            max_distance=distance,
+        )
     return out
 
 
-def observer_analysis(seed: int) -> dict[str, Any]:
+def observer_analysis(seed: int) -> ObserverAnalysis:
     """Fig. 6: the error poles of (18) and the settling/noise trade-off over ωo at ξo = 1."""
     T1 = Plant().T1
     rows = []
@@ -254,14 +299,20 @@ def observer_analysis(seed: int) -> dict[str, Any]:
         q = Observer(xi=1.0, omega=omega).gains(T1)
         roots = np.roots([1.0, *(qi / T1 for qi in q)])
         rows.append(
-            {
-                "omega": omega,
-                "max_real": float(roots.real.max()),
-                "max_distance": float(np.abs(roots + omega).max() / omega),
-            }
+            ObserverPoles(
+                omega=omega,
+                max_real=float(roots.real.max()),
+                max_distance=float(np.abs(roots + omega).max() / omega),
+            )
         )
     tradeoff = observer_tradeoff(np.array(OBSERVER_OMEGAS), rng=np.random.default_rng(seed))
-    return {"poles": rows, "tradeoff": tradeoff, "knee_omega": tradeoff_knee(tradeoff)}
+    return ObserverAnalysis(
+        poles=tuple(rows),
+        tradeoff=tuple(
+            TradeoffPoint(r["omega"], r["settling_time"], r["rms_error"]) for r in tradeoff
+        ),
+        knee_omega=tradeoff_knee(tradeoff),
+    )
 
 
 def tradeoff_knee(rows: Sequence[Mapping[str, Any]]) -> float | None:

@@ -25,7 +25,7 @@ def _pole_placement(evidence: Evidence, _names: Sequence[str]) -> list[Check]:
         rule.check(
             f"S{structure}" + (" (and S3, same gains)" if structure == 2 else ""),
             "none",
-            value=data["max_distance"],
+            value=data.max_distance,
         )
         for structure, data in evidence.pole_placement.items()
     ]
@@ -34,18 +34,18 @@ def _pole_placement(evidence: Evidence, _names: Sequence[str]) -> list[Check]:
 def _observer_poles(evidence: Evidence, _names: Sequence[str]) -> list[Check]:
     return [
         OBSERVER_POLE_RULE.check(
-            f"ωo = {row['omega']:g}",
+            f"ωo = {row.omega:g}",
             "none",
-            value=row["max_distance"] if row["max_real"] < 0.0 else None,
+            value=row.max_distance if row.max_real < 0.0 else None,
         )
-        for row in evidence.observer["poles"]
+        for row in evidence.observer.poles
     ]
 
 
 def _observer_tradeoff(evidence: Evidence, _names: Sequence[str]) -> list[Check]:
-    rows = evidence.observer["tradeoff"]
-    settle = {f"ωo={r['omega']:g}": r["settling_time"] for r in rows}
-    noise = {f"ωo={r['omega']:g}": r["rms_error"] for r in rows}
+    rows = evidence.observer.tradeoff
+    settle = {f"ωo={r.omega:g}": r.settling_time for r in rows}
+    noise = {f"ωo={r.omega:g}": r.rms_error for r in rows}
     return [
         OBSERVER_SETTLE_RULE.check("settling time of m̂s over ωo", "none", **settle),
         OBSERVER_NOISE_RULE.check("steady-state RMS error of m̂s over ωo", "none", **noise),
@@ -53,7 +53,7 @@ def _observer_tradeoff(evidence: Evidence, _names: Sequence[str]) -> list[Check]
 
 
 def _observer_knee(evidence: Evidence, _names: Sequence[str]) -> list[Check]:
-    knee = evidence.observer["knee_omega"]
+    knee = evidence.observer.knee_omega
     return [
         OBSERVER_KNEE_RULE.check(
             "ωo nearest the ideal corner of Fig. 6d",
