@@ -16,7 +16,7 @@ per evaluation. Sections of the output:
    1, 32, 256, 4,096 and 100,000, threads 1 and all: wall-clock rate and rate per CPU-second
    (the machine is shared: CPU time is what the work costs, wall time what a user waits);
 5. baselines: a plain numpy loop over the same ZOH matrices (``bench/numpy_loop.py``, the fair
-   "written by hand" one) and ``solve_ivp`` between samples (``tests/reference.py``);
+   "written by hand" one) and ``solve_ivp`` between samples (``testsupport/reference.py``);
 6. ``drivetune objective --candidates FILE.csv --json`` end to end with 100,000 candidates,
    ``--threads 1`` and all cores, the start-up and the parts of the work, and Amdahl's bound.
 
@@ -58,14 +58,15 @@ def _bench_module(name: str):
 
 
 import numpy as np  # noqa: E402
+from numba import config as numba_config  # noqa: E402
 from numba import njit  # noqa: E402
 
 from drivetune.cli.candidates import CHUNK_ROWS  # noqa: E402
-from drivetune.engine import Problem, kernels  # noqa: E402
+from drivetune.engine import Problem  # noqa: E402
 from drivetune.engine.blocks import DEFAULT_BLOCK  # noqa: E402
 from drivetune.engine.simulation import gain_matrix, run_batch  # noqa: E402
 from drivetune.jobs.threads import available_cores  # noqa: E402
-from tests.reference import reference_objective  # noqa: E402
+from testsupport.reference import reference_objective  # noqa: E402
 
 numpy_objective = _bench_module("numpy_loop").numpy_objective
 import bench.provenance as provenance  # noqa: E402
@@ -331,10 +332,8 @@ def kernel_limit(
 
 def vectorised_loops() -> list[tuple[str, dict[str, int]]]:
     """Each single-block vector loop of a fresh compile: its vector instruction counts."""
-    fresh = njit(nogil=True, fastmath=kernels.FLOAT_FLAGS)(kernels.closed_loop.py_func)
-    _run_fresh(fresh)
     found = []
-    for asm in fresh.inspect_asm().values():
+    for asm in provenance.kernel_assembly():
         lines = asm.splitlines()
         labels = {
             line.rstrip(":"): i for i, line in enumerate(lines) if re.match(r"^\.LBB\S+:$", line)
@@ -370,22 +369,6 @@ def vectorised_loops() -> list[tuple[str, dict[str, int]]]:
                     counts["logic"] += 1
             found.append((jump.group(1), dict(counts)))
     return found
-
-
-def _run_fresh(fresh) -> None:
-    """Run one default-problem batch through a freshly compiled (uncached) kernel."""
-    problem = Problem(structure=1)
-    X = gain_matrix(1, problem.bounds_array.mean(axis=1)[None, :])
-    original = kernels.closed_loop
-    kernels.closed_loop = fresh
-    try:
-        run_batch(
-            1,
-            X,
-            **problem.loop_arguments,
-        )
-    finally:
-        kernels.closed_loop = original
 
 
 def rates(evaluate, batch: int, repeats: int, rng: np.random.Generator, problem: Problem) -> dict:
@@ -632,7 +615,7 @@ def main() -> int:
 
     # 2. vector width
     report["kernel_packed_fma"] = registers
-    report["numba_cpu_features_set"] = kernels.numba_config.CPU_FEATURES is not None
+    report["numba_cpu_features_set"] = numba_config.CPU_FEATURES is not None
     target = (
         "with -prefer-256-bit, i.e. 512-bit preferred"
         if report["numba_cpu_features_set"]
@@ -647,7 +630,7 @@ def main() -> int:
     if "avx512f" not in features:
         log(
             "  no AVX-512 on this CPU: 256-bit vectors are the widest, and "
-            "kernels.prefer_512_bit_vectors() leaves numba's target alone"
+            "target.prefer_512_bit_vectors() leaves numba's target alone"
         )
     elif not args.quick:
         pairs = width_rates(256, max(args.repeats, 3))
@@ -753,7 +736,7 @@ def main() -> int:
     kernel_32 = table_rate(32, 1, "kernel", "cpu")
     report["solve_ivp"] = {"cpu": ivp, "ratio_at_32": kernel_32 / ivp}
     log(
-        f"  solve_ivp between samples (tests/reference.py): {ivp:,.2f}/CPU-s"
+        f"  solve_ivp between samples (testsupport/reference.py): {ivp:,.2f}/CPU-s"
         f"  (kernel at batch 32: {kernel_32 / ivp:,.0f}x)"
     )
 

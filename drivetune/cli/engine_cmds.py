@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from drivetune.cli.arguments import finite_number, integer_in
-from drivetune.cli.candidates import read_by_row, read_candidates, score_candidates
+from drivetune.cli.candidates import score_candidates
 from drivetune.cli.output import ScoresJsonWriter, emit_json, format_table
 from drivetune.cli.problem_file import add_problem_argument, structure_of
 from drivetune.engine import (
@@ -27,12 +27,12 @@ from drivetune.engine import (
     metrics_by_inertia,
     observer_tradeoff,
     pole_placement_gains,
-    simulate,
     stability_sweep,
 )
 from drivetune.engine.paper import SELECTED_RUN, TABLE1
 from drivetune.engine.parameters import STRUCTURES, STRUCTURES_TEXT
-from drivetune.jobs.threads import MAX_ENGINE_THREADS, engine_threads
+from drivetune.jobs.thread_limit import MAX_ENGINE_THREADS
+from drivetune.jobs.threads import engine_threads
 
 
 class _Error(ValueError):
@@ -119,14 +119,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         if getattr(args, flag) is not None
     }
     scenario = dataclasses.replace(problem.scenario, **given)
-    response = simulate(
-        problem.structure,
-        parse_gains(args.gains),
-        t2_scales=(args.t2_scale,),
-        plant=problem.plant,
-        observer=problem.observer,
-        scenario=scenario,
-        options=problem.options,
+    response = problem.simulate(
+        parse_gains(args.gains), t2_scales=(args.t2_scale,), scenario=scenario
     )
     metrics = metrics_by_inertia(response, ("response",))["response"]
     if args.json:
@@ -148,16 +142,6 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     print(f"Structure {problem.structure}, T2 = {args.t2_scale:g}·T2n, ωr = {scenario.wref:g} p.u.")
     print(format_table(["metric", "value"], [[k, v] for k, v in metrics.items()]))
     return 0
-
-
-def _read_candidates(path: str, structure: int) -> np.ndarray:
-    """The CSV's candidates as an ``(n, d)`` array in gain order (:mod:`.candidates`)."""
-    return read_candidates(path, structure)
-
-
-def _read_candidates_by_row(path: str, structure: int) -> np.ndarray:
-    """The same, read row by row: a bad value raises naming its line."""
-    return read_by_row(path, structure)
 
 
 def _problem(args: argparse.Namespace) -> Problem:

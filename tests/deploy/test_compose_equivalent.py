@@ -27,7 +27,7 @@ from drivetune.jobs.db import make_engine, read_session
 from drivetune.jobs.migrate import is_current
 from drivetune.jobs.models import Run, RunHistory
 from drivetune.jobs.runner import run_study_in_process
-from tests.helpers.waiting import wait_until
+from testsupport.waiting import wait_until
 
 from .compose import ServiceProcess, load_compose, service_environment
 
@@ -172,7 +172,8 @@ def test_compose_services_as_processes_lose_and_duplicate_nothing_when_a_worker_
         run = by_index[outcome.index]
         assert run["J"] == outcome.J and run["gains"] == outcome.gains
         assert (run["nfev"], run["nit"], run["seed"]) == (outcome.nfev, outcome.nit, outcome.seed)
-        assert run["metrics"] == outcome.metrics and run["stability"] == outcome.stability
+        assert run["metrics"] == outcome.metrics.to_dict()
+        assert run["stability"] == outcome.stored_stability
         history = [(h["iteration"], h["nfev"], h["best_f"]) for h in run["history"]]
         assert history == list(outcome.history)
     assert history_rows == sum(len(outcome.history) for outcome in clean.runs)

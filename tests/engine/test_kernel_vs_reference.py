@@ -1,4 +1,4 @@
-"""The compiled kernel against the slow reference (tests/reference.py): max |Δ| ≤ 1e-6 p.u.
+"""The compiled kernel against the slow reference (testsupport/reference.py): max |Δ| ≤ 1e-6 p.u.
 
 Every case runs at three inertias (T2 = 1, 3, 5·T2n) in one engine call, and each inertia
 against its own reference run (solve_ivp between samples), on all five recorded signals.
@@ -11,9 +11,8 @@ import pytest
 
 from drivetune.engine.parameters import Observer, Scenario
 from drivetune.engine.simulation import LoopOptions, scenario_signals, simulate
-from tests.reference import reference_response
-
-from ._cases import PP1, PP2, PP3, s1, s2, s3
+from testsupport.engine_cases import PP1, PP2, PP3, s1, s2, s3
+from testsupport.reference import reference_response
 
 TOLERANCE = 1e-6  # p.u., the issue's acceptance bound (measured: below 1e-12)
 INERTIAS = (1.0, 3.0, 5.0)

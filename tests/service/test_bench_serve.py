@@ -19,9 +19,9 @@ import httpx
 import numpy as np
 import pytest
 
-from drivetune.service.process import ServeProcess, drivetune_command
 from drivetune.testbench import BenchDrive
 from drivetune.testbench.client import BenchClient
+from testsupport.process import ServeProcess, drivetune_command
 
 pytestmark = pytest.mark.slow
 
