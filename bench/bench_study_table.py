@@ -28,6 +28,14 @@ STUDY = re.compile(
     r"^  (bench study|cmaes|tpe) seed (\d+): .* true J ([+-]\d+\.\d+)% vs the optimum; "
     r"experiments (\d+), refused (\d+), measured unsafe (\d+), true peaks over the limits (\d+)"
 )
+OPTIMUM = re.compile(
+    r"^  optimum \{.*\}: true J (\d+\.\d+) .*noise-free: engine \S+, simulator \S+ "
+    r"\(([+-]\d+\.\d+)%\)"
+)
+MODEL = re.compile(r"^  model's optimum \(seed (\d+)\) \{.*\}: true J \S+ \(([+-]\d+\.\d+)%\)")
+
+Key = tuple[str, str]
+"""A bench and a structure."""
 
 
 def main() -> None:
@@ -36,6 +44,8 @@ def main() -> None:
         dict
     )
     names: dict[str, str] = {}
+    optima: dict[Key, tuple[float, float]] = {}
+    models: dict[Key, dict[int, float]] = defaultdict(dict)
     bench, structure = "", "1"
     lines = [line for path in paths for line in path.read_text(encoding="utf-8").splitlines()]
     for line in lines:
@@ -46,7 +56,12 @@ def main() -> None:
             method, seed = found.group(1), int(found.group(2))
             gap, *counts = (float(found.group(3)), *map(int, found.groups()[3:]))
             rows[(bench, structure, method)][seed] = (gap, *counts)  # type: ignore[assignment]
+        elif found := OPTIMUM.match(line):
+            optima[(bench, structure)] = (float(found.group(1)), float(found.group(2)))
+        elif found := MODEL.match(line):
+            models[(bench, structure)][int(found.group(1))] = float(found.group(2))
     print(f"from {', '.join(path.name for path in paths)}")
+    print("--8<-- [start:studies]")
     print(
         "| bench | structure | method | seeds | true J vs the bench's optimum: median (worst) | "
         "experiments (median) | refused by the gate | measured unsafe | true peaks over the "
@@ -62,6 +77,22 @@ def main() -> None:
             f"{statistics.median(v[1] for v in seeds.values()):g} | {total[0]} | {total[1]} | "
             f"{total[2]} |"
         )
+    print("--8<-- [end:studies]")
+    print()
+    print("--8<-- [start:benches]")
+    print(
+        "| bench | structure | the bench's optimum: true J | its J on the simulator, noise-free, "
+        "vs the engine | the model's optimum vs the bench's: median (range) over seeds |\n"
+        "|---|---|---|---|---|"
+    )
+    for key in sorted(optima, key=lambda key: (key[1], key[0])):
+        J, simulator = optima[key]
+        gaps = list(models[key].values()) or [float("nan")]
+        print(
+            f"| {key[0]} | {key[1]} | {J:.6f} | {simulator:+.2f} % | "
+            f"{statistics.median(gaps):+.2f} % ({min(gaps):+.2f} % to {max(gaps):+.2f} %) |"
+        )
+    print("--8<-- [end:benches]")
 
 
 def _order(item: tuple[tuple[str, str, str], object]) -> tuple[str, str, int]:
