@@ -178,9 +178,10 @@ def test_compose_services_as_processes_lose_and_duplicate_nothing_when_a_worker_
         assert history == list(outcome.history)
     assert history_rows == sum(len(outcome.history) for outcome in clean.runs)
     assert stored["preferred_run_index"] == clean.preferred_run_index
+    summary = clean.summary.to_dict()  # the stored form of the in-process StudySummary
     for key in ("best", "median", "worst"):
-        assert stored["summary"][key] == clean.summary[key], key
+        assert stored["summary"][key] == summary[key], key
     # mean and std are sums: the queue adds the J values in the order PostgreSQL returns the
     # rows (no ORDER BY in jobs.studies._close_study), which can change the last bit
     for key in ("mean", "std"):
-        assert stored["summary"][key] == pytest.approx(clean.summary[key], rel=1e-12), key
+        assert stored["summary"][key] == pytest.approx(summary[key], rel=1e-12), key
