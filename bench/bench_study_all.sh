@@ -8,7 +8,7 @@
 #
 #     bench/bench_study_all.sh [SEEDS] [STRUCTURES] [BASELINE_SEEDS]
 #         defaults: 12 bench-study seeds (0-11), structures "1 3", baselines on as many seeds
-#     bench/bench_study_all.sh 12 1 6 & bench/bench_study_all.sh 12 3 6 & wait   # what ran
+#     bench/bench_study_all.sh 12 1 3 & bench/bench_study_all.sh 12 3 3 & wait   # what ran
 #     bench/bench_study_all.sh table                                             # the table only
 set -euo pipefail
 cd "$(dirname "$0")/.."
