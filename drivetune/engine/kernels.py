@@ -20,16 +20,15 @@ LLVM vectorises it. Per sample ``k`` (``t_k = k·Ts``, MODEL.md section 4):
 5. step the observer (inputs ``me``, ``w1m``) and the plant (inputs ``me``, ``mL``) exactly over
    one sample with ``me`` held.
 
-Speed (``bench/engine.py`` counts each loop's instructions and sets them against the core's
-pipes and ports): the loops are split (fission) so each touches few arrays and keeps its states
-in L1; with 16 vector registers (AVX2) the observer's 24 coefficients do not all fit, and the
-spilled ones are loads, so on such a core the load ports bind before the FMA pipes. Hence: every
-view is made once, outside the sample loop (a view made inside it costs a reference-count call);
-the outputs accumulate in the kernel's own arrays (numba allocates on a 32-byte boundary, a
-caller's array may start 16 bytes off one, and then every vector access splits across two cache
-lines); the observer and plant rows are summed column by column (fewer sums live, fewer
-coefficients spilled). None of this changes an operation or its order: with FMA contraction on,
-each expression keeps its arithmetic, so results are bitwise those of the simpler loop.
+Speed: the loops are split (fission) so each touches few arrays and keeps its states in L1;
+every view is made once, outside the sample loop (a view made inside it costs a reference-count
+call); the outputs accumulate in the kernel's own arrays, which numba aligns, and are copied out
+once; the observer and plant rows are summed column by column (fewer sums live, fewer
+coefficients spilled from the vector registers). None of this changes an operation or its order:
+with FMA contraction on, each expression keeps its arithmetic, so results are bitwise those of
+the simpler loop. Why the kernel is shaped so, with the machine each reason was measured on:
+``docs/how-it-works/engine.md`` ("The kernel's shape"); the latest counts and rates, with their
+machine: ``bench/results/engine.txt`` (``bench/engine.py``).
 """
 
 from __future__ import annotations
@@ -100,6 +99,7 @@ def closed_loop(
     lane_stats,  # out (5, M, n) when per_lane and with_stats
     with_stats=True,  # with per_lane, also accumulate lane_stats (limits, robustness maps)
 ):
+    # one function: its steps as inline njit helpers ran 0.86x as fast (measured: see below)
     n = ctrl.shape[1]
     M = phi.shape[0]
     N = wref.shape[0]
@@ -167,8 +167,8 @@ def closed_loop(
     inv_t1 = 1.0 / T1
 
     # Loops are split (fission) so that each touches few arrays: LLVM then vectorises them.
-    # One body, its steps numbered as in the module docstring, not helpers: the same steps as
-    # inline njit helpers were bitwise equal but 0.86x as fast (their array arguments add 32
+    # One body (the first line's argument), its steps numbered as in the module docstring: as
+    # inline njit helpers they were bitwise equal but 0.86x as fast (their array arguments add 32
     # reference-count calls to the IR; bench/kernel_ab.py --rev main --rounds 5, 2026-12-20).
     for k in range(N):
         wr = wref[k]
