@@ -158,6 +158,45 @@ class ControllerDescription:
         return 0 if self.delay_steps is None else self.delay_steps + 1
 
 
+def _checked_inputs(
+    structure: int,
+    gains: Mapping[str, float],
+    problem: Problem | None,
+    Ts: float | None,
+    observer: ObserverDiscretisation | None,
+) -> tuple[Problem, np.ndarray, float, ObserverDiscretisation]:
+    """:func:`describe_controller`'s arguments checked: the problem, gain vector, Ts, observer."""
+    # the engine's scoring and simulation modules load numba: imported when first used
+    from drivetune.engine.problem import Problem
+    from drivetune.engine.simulation import gains_vector
+
+    problem = problem if problem is not None else Problem(structure=structure)
+    try:
+        x = gains_vector(structure, gains)
+    except FieldError as exc:
+        raise ExportError(exc.field, exc.detail) from None
+    if problem.structure != structure:
+        raise ExportError(
+            "structure",
+            f"the gains are for Structure {structure}, the problem is for "
+            f"Structure {problem.structure}",
+        )
+    if problem.ideal_feedback:
+        raise ExportError(
+            "ideal_feedback",
+            "the problem feeds the true ṁs, m̈s, which a drive cannot measure; "
+            "export needs the observer",
+        )
+    try:  # the engine's rule for a sample time (FIELD_RANGES), not a second copy of it
+        Ts = problem.scenario.Ts if Ts is None else check_range("scenario.Ts", Ts)
+    except FieldError as exc:
+        raise ExportError("ts", f"{exc.detail} (the engine's scenario.Ts range)") from None
+    discretisation = observer or problem.observer.discretisation
+    if discretisation not in ("zoh", "euler"):
+        raise ExportError("observer", f"must be 'zoh' or 'euler', got {discretisation!r}")
+    return problem, x, Ts, discretisation
+
+
 def describe_controller(
     structure: int,
     gains: Mapping[str, float],
@@ -196,34 +235,10 @@ def describe_controller(
         For gains outside the engine's limits, a structure that does not match the problem, an
         ideal-feedback problem (a drive cannot measure ṁs), a bad ``Ts`` or an oversized delay.
     """
-    # the engine's scoring and simulation modules load numba: imported when first used
-    from drivetune.engine.problem import Problem
-    from drivetune.engine.simulation import controller_coefficients, gains_vector
+    # the engine's simulation module loads numba: imported when first used
+    from drivetune.engine.simulation import controller_coefficients
 
-    problem = problem if problem is not None else Problem(structure=structure)
-    try:
-        x = gains_vector(structure, gains)
-    except FieldError as exc:
-        raise ExportError(exc.field, exc.detail) from None
-    if problem.structure != structure:
-        raise ExportError(
-            "structure",
-            f"the gains are for Structure {structure}, the problem is for "
-            f"Structure {problem.structure}",
-        )
-    if problem.ideal_feedback:
-        raise ExportError(
-            "ideal_feedback",
-            "the problem feeds the true ṁs, m̈s, which a drive cannot measure; "
-            "export needs the observer",
-        )
-    try:  # the engine's rule for a sample time (FIELD_RANGES), not a second copy of it
-        Ts = problem.scenario.Ts if Ts is None else check_range("scenario.Ts", Ts)
-    except FieldError as exc:
-        raise ExportError("ts", f"{exc.detail} (the engine's scenario.Ts range)") from None
-    discretisation = observer or problem.observer.discretisation
-    if discretisation not in ("zoh", "euler"):
-        raise ExportError("observer", f"must be 'zoh' or 'euler', got {discretisation!r}")
+    problem, x, Ts, discretisation = _checked_inputs(structure, gains, problem, Ts, observer)
     observer_params = replace(problem.observer, discretisation=discretisation)
     ctrl, steps = controller_coefficients(structure, x[None, :], Ts, problem.delay)
     kp, ki, k1, k4, k7, a = (float(v) for v in ctrl[:, 0])

@@ -49,6 +49,47 @@ class EnqueueResult:
     status: str
 
 
+def _new_study(
+    spec: StudySpec,
+    info: ProblemInfo,
+    fingerprint: str,
+    idempotency_key: str | None,
+    now: datetime,
+) -> Study:
+    """The study's row and one queued run per independent run, not yet added to a session."""
+    study = Study(
+        name=spec.name,
+        spec=spec.to_json_dict(),
+        problem=info.problem,
+        problem_hash=info.problem_hash,
+        structure=info.structure,
+        gain_bounds=info.gain_bounds,
+        optimizer=spec.optimizer.name,
+        max_evals=spec.budget.max_evals,
+        n_runs=spec.runs,
+        seed=spec.seed,
+        status=StudyStatus.QUEUED.value,
+        idempotency_key=idempotency_key,
+        request_fingerprint=fingerprint,
+        selection_tolerance=spec.selection.tolerance,
+        selection_rule=spec.selection.rule,
+        created_at=now,
+        updated_at=now,
+    )
+    study.runs = [
+        Run(
+            index=index,
+            seed=run_seed(spec.seed, spec.runs, index),
+            status=RunStatus.QUEUED.value,
+            attempts=0,
+            created_at=now,
+            updated_at=now,
+        )
+        for index in range(spec.runs)
+    ]
+    return study
+
+
 def enqueue_study(
     session: Session,
     spec: StudySpec,
@@ -89,36 +130,7 @@ def enqueue_study(
         existing = _study_by_key(session, idempotency_key)
         if existing is not None:
             return _same_request(existing, fingerprints)
-    study = Study(
-        name=spec.name,
-        spec=spec.to_json_dict(),
-        problem=info.problem,
-        problem_hash=info.problem_hash,
-        structure=info.structure,
-        gain_bounds=info.gain_bounds,
-        optimizer=spec.optimizer.name,
-        max_evals=spec.budget.max_evals,
-        n_runs=spec.runs,
-        seed=spec.seed,
-        status=StudyStatus.QUEUED.value,
-        idempotency_key=idempotency_key,
-        request_fingerprint=fingerprint,
-        selection_tolerance=spec.selection.tolerance,
-        selection_rule=spec.selection.rule,
-        created_at=now,
-        updated_at=now,
-    )
-    study.runs = [
-        Run(
-            index=index,
-            seed=run_seed(spec.seed, spec.runs, index),
-            status=RunStatus.QUEUED.value,
-            attempts=0,
-            created_at=now,
-            updated_at=now,
-        )
-        for index in range(spec.runs)
-    ]
+    study = _new_study(spec, info, fingerprint, idempotency_key, now)
     try:
         with session.begin_nested():
             session.add(study)
