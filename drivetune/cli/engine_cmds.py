@@ -373,6 +373,7 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Attach the engine subcommands."""
+    # one function: argparse wiring, a block a subcommand in the order they are added
     p = subparsers.add_parser(
         "simulate",
         help="one closed-loop response for given gains",

@@ -89,6 +89,7 @@ def bench_loop(
     record,  # out (5, M, n, N) when do_record
     do_record,
 ):
+    # one function: a numba kernel, one body as closed_loop is (helpers there: 0.86x)
     n = ctrl.shape[1]
     M = phi.shape[0]
     N = wref.shape[0]

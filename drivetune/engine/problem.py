@@ -448,6 +448,7 @@ class Problem:
             Candidates per block (default :data:`~drivetune.engine.blocks.DEFAULT_BLOCK`);
             results are bitwise the same for every block size.
         """
+        # one function: a third is its docstring; then simulate, score, growth test, penalty
         X = gain_matrix(self.structure, candidates)
         scales, lanes = self.lanes
         out = run_batch(

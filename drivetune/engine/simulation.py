@@ -385,6 +385,7 @@ def run_batch(
     benchmarks. ``reference`` replaces the scenario's step by one reference value per sample
     (a bench study's identification experiment).
     """
+    # one function: its block closure reads some 25 of its locals; split, each would be passed
     threads = check_threads(threads)
     block = check_block(block)
     plants = (plant,) if lanes is None else lanes.plants

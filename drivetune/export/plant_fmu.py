@@ -172,6 +172,7 @@ def verify_plant_fmu(
     VerificationError
         When the FMU cannot be read, built or stepped, or lacks a named variable.
     """
+    # one function: a third is its docstring; checks, the two loops, one result
     if controller not in CONTROLLERS:
         raise ExportError("controller", f"must be one of {', '.join(CONTROLLERS)}")
     if not (np.isfinite(t2_scale) and t2_scale > 0):

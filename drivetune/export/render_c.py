@@ -88,6 +88,7 @@ def _matrix(name: str, rows: tuple[tuple[float, ...], ...], real: Real) -> str:
 
 def render_source(d: ControllerDescription, real: Real) -> str:
     """``drivetune_ctrl.c``: the coefficients and the step, in the engine's order."""
+    # one function: a renderer: its lines are the C file's lines, in order
     consts = [
         _const("TS", d.Ts, real, "s"),
         _const("KP", d.kp, real, "p.u./p.u."),

@@ -120,6 +120,7 @@ def _number(value: float | int | str) -> str:
 
 def render_model_description(d: ControllerDescription, guid: str) -> str:
     """``modelDescription.xml`` (FMI 2.0, co-simulation, source code)."""
+    # one function: a renderer: its lines are the XML document's lines, in order
     params = parameters(d)
     structure = {1: "Structure 1", 2: "Structure 2", 3: "Structure 3"}[d.structure]
     gains = ", ".join(f"{name} = {value!r}" for name, value in d.gains)

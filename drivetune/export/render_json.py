@@ -38,6 +38,7 @@ GAIN_UNITS = {
 
 def controller_document(d: ControllerDescription) -> dict[str, Any]:
     """The JSON document as a dict."""
+    # one function: a renderer: its keys are the JSON document's keys, in order
     controller: dict[str, Any] = {
         "law": "velocity-form PI with torsional-torque derivative feedback (eqs. 2-3)",
         "coefficients": {

@@ -19,6 +19,7 @@ def _matrix(rows: tuple[tuple[float, ...], ...]) -> str:
 
 def render_python(d: ControllerDescription) -> dict[str, str]:
     """``drivetune_ctrl.py`` by name."""
+    # one function: a renderer: its lines are the module's lines, in order
     doc = "\n".join(line.rstrip() for line in titled_lines(MODULE, d, "double (Python float)"))
     consts = [
         f"TS = {d.Ts!r}  # s",

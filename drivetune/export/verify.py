@@ -302,6 +302,7 @@ def verify(
     VerificationError
         When the C export does not compile or no compiler is available.
     """
+    # one function: a third is its docstring; the loop over exports × inertias
     problem = d.problem
     scenario = verification_scenario(d, noise_sigma, noise_seed)
     scales = problem.inertia

@@ -112,6 +112,7 @@ def execute_run(
     ValueError
         For a bad problem or optimiser configuration, naming the field.
     """
+    # one function: a third is its docstring; parse, optimise, evaluate, in order
     from drivetune.engine.evaluation import evaluate_gains
     from drivetune.engine.problem import Problem
     from drivetune.optimizers import Budget, get_optimizer, minimize

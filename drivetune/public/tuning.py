@@ -280,6 +280,7 @@ def tune(
     >>> len(result.runs)
     2
     """
+    # one function: over half is its docstring (with a doctest); the body is one sequence
     from drivetune.jobs.progress_bar import StudyProgressBar
     from drivetune.jobs.runner import run_study_in_process
     from drivetune.jobs.settings import get_settings

@@ -205,6 +205,7 @@ def serve(
         Before anything starts: a non-loopback host without a token, a database URL the server
         refuses (a database that is down is waited for), a port that cannot be bound.
     """
+    # one function: the start and stop order is kept in one place
     import uvicorn
 
     from drivetune.service.api import create_app

@@ -24,6 +24,7 @@ STAMP = sa.DateTime(timezone=True)
 
 def upgrade() -> None:
     """Create the three tables with their constraints and indexes."""
+    # one function: a migration: the schema's create statements, table by table
     op.create_table(
         "studies",
         sa.Column("id", sa.Integer(), nullable=False),

@@ -145,6 +145,7 @@ def create_app(
     FastAPI
         The application.
     """
+    # one function: the app's assembly (lifespan, state, middleware order) in one place
     jobs = job_settings or get_settings()
     service = service_settings or get_service_settings()
     owned = engine is None
