@@ -197,6 +197,22 @@ def _checked_inputs(
     return problem, x, Ts, discretisation
 
 
+def _feedback(
+    structure: int, problem: Problem, a: float, steps: int
+) -> tuple[Feedback, float | None, int | None]:
+    """The feedback of ``k7``, its lag coefficient ``a`` and its transport delay in samples."""
+    feedback: Feedback = "none" if structure == 1 else "direct" if structure == 2 else "lag"
+    lag: float | None = a if feedback == "lag" else None
+    delay: int | None = None
+    if structure == 3 and problem.delay == "transport":
+        feedback, lag, delay = "transport", None, steps
+        if delay > MAX_DELAY_STEPS:
+            raise ExportError(
+                "td", f"a transport delay of {delay} samples exceeds {MAX_DELAY_STEPS:,} samples"
+            )
+    return feedback, lag, delay
+
+
 def describe_controller(
     structure: int,
     gains: Mapping[str, float],
@@ -242,15 +258,7 @@ def describe_controller(
     observer_params = replace(problem.observer, discretisation=discretisation)
     ctrl, steps = controller_coefficients(structure, x[None, :], Ts, problem.delay)
     kp, ki, k1, k4, k7, a = (float(v) for v in ctrl[:, 0])
-    feedback: Feedback = "none" if structure == 1 else "direct" if structure == 2 else "lag"
-    lag: float | None = a if feedback == "lag" else None
-    delay: int | None = None
-    if structure == 3 and problem.delay == "transport":
-        feedback, lag, delay = "transport", None, int(steps[0])
-        if delay > MAX_DELAY_STEPS:
-            raise ExportError(
-                "td", f"a transport delay of {delay} samples exceeds {MAX_DELAY_STEPS:,} samples"
-            )
+    feedback, lag, delay = _feedback(structure, problem, a, int(steps[0]))
     observer_T1 = observer_params.motor_time_constant(problem.plant.T1)
     phi, gamma = discrete_observer(observer_T1, observer_params, Ts)
     names = GAIN_NAMES[structure]
