@@ -26,11 +26,9 @@ recommendation). After ``max_attempts`` expired leases the computation is given 
 from __future__ import annotations
 
 import logging
-import threading
 import traceback
 import uuid
-from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
 from datetime import datetime, timedelta
 from typing import Any
@@ -48,6 +46,7 @@ from drivetune.jobs.committed_log import log_after_commit
 from drivetune.jobs.db import run_transaction, session_factory, utcnow
 from drivetune.jobs.models import BenchCompute, BenchStudy
 from drivetune.jobs.queue import Clock
+from drivetune.jobs.repeating import repeating
 from drivetune.jobs.settings import JobSettings, get_settings
 
 log = logging.getLogger(__name__)
@@ -205,22 +204,12 @@ class BenchWork:
             )
         return stored
 
-    @contextmanager
-    def _renewing(self, lease: ComputeLease) -> Iterator[None]:
-        done = threading.Event()
+    def _renewing(self, lease: ComputeLease) -> AbstractContextManager[None]:
+        def renew() -> bool:
+            try:
+                return self.renew(lease)  # False: the lease is lost, stop renewing
+            except Exception as exc:  # a database outage: the next beat tries again
+                log.warning("bench study %d: renewing failed: %s", lease.study_id, exc)
+                return True
 
-        def beat() -> None:
-            while not done.wait(self.settings.heartbeat_seconds):
-                try:
-                    if not self.renew(lease):
-                        return
-                except Exception as exc:  # a database outage: the next beat tries again
-                    log.warning("bench study %d: renewing failed: %s", lease.study_id, exc)
-
-        thread = threading.Thread(target=beat, name=f"bench-lease-{lease.study_id}", daemon=True)
-        thread.start()
-        try:
-            yield
-        finally:
-            done.set()
-            thread.join()
+        return repeating(self.settings.heartbeat_seconds, renew, f"bench-lease-{lease.study_id}")

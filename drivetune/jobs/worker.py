@@ -36,6 +36,7 @@ from drivetune.jobs.db import make_engine
 from drivetune.jobs.errors import InvalidJobArgument, RunStopped
 from drivetune.jobs.outcome import HistoryRow
 from drivetune.jobs.queue import JobQueue, Lease, ProgressUpdate
+from drivetune.jobs.repeating import repeating
 from drivetune.jobs.runner import Executor, ProgressLike, execute_run, warm_up
 from drivetune.jobs.settings import JobSettings, get_settings
 from drivetune.jobs.signals import install_signal_handlers, restore_signal_handlers
@@ -174,21 +175,13 @@ class LeaseKeeper:
         the best gains (simulations and the stability sweep over the T2 scales), or while its
         result waits for the database. This thread heartbeats whenever a heartbeat is due then.
         """
-        done = threading.Event()
-        tick = self.heartbeat_seconds / 4
 
         def beat() -> None:
-            while not done.wait(tick):
-                with self._io:
-                    self._talk(check=False)
+            with self._io:
+                self._talk(check=False)
 
-        thread = threading.Thread(target=beat, name=f"lease-run-{self.lease.run_id}", daemon=True)
-        thread.start()
-        try:
+        with repeating(self.heartbeat_seconds / 4, beat, f"lease-run-{self.lease.run_id}"):
             yield
-        finally:
-            done.set()
-            thread.join()
 
 
 class Worker:
