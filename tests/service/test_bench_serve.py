@@ -163,7 +163,11 @@ def test_the_calibration_runs_in_a_worker_and_blocks_no_request(
             reasons.append(answer["reason"])
             state, seconds = timed(lambda: read(server, study["id"]))
             latencies.append(seconds)
-            assert state["reason"] == answer["reason"] or "calibrating" in state["reason"]
+            if "calibrating" not in state["reason"]:
+                # the calibration was stored between the suggest and this read: the study has
+                # moved on to verifying, and says so with the fitted twin
+                assert state["twin"]["identified"], state
+                assert state["reason"] == "verifying the twin's optimum", state
             assert time.monotonic() - started < 300, "the calibration never finished"
             time.sleep(0.1)
         calibrating = time.monotonic() - started
