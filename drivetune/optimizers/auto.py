@@ -19,7 +19,11 @@ history and callback behave as for every optimiser:
    when it converges (relative decrease below ``polish_ftol``), when its line search fails, or
    when ``polish_patience`` requests in a row have not lowered its best value (the safeguard);
 3. back to the **same** CMA-ES, which goes on where it stopped for ``global_fraction`` of the
-   remaining budget at a time, and a new polish whenever it has found a better point.
+   remaining budget at a time, and a new polish whenever it has found a better point — as long
+   as the polishes keep pace: once a polish has lowered J by less per evaluation than the
+   strategy's stretch before it (``polish_pace``), the rest of the budget is the strategy's
+   (measured on the design part: on a noisy landscape at 1000 evaluations, six stalled polishes
+   of 20 evaluations each went to the strategy instead).
 
 **Small budgets** (at most ``small_budget_per_dim`` evaluations per decision variable, 100 for
 the drive's four gains) run the same phases with three changes, each chosen by measurement on
@@ -126,6 +130,13 @@ class Config(OptimizerConfig):
         "mode: small_global_fraction, a polish scaled by the strategy's spread that scores "
         "line-search trial points alone first (0: never).",
         minimum=0,
+    )
+    polish_pace: float = option(
+        1.0,
+        "A polish after the first must lower J per evaluation at least this fraction of the "
+        "rate of the evolution strategy's stretch before it, or no polish runs again (0: "
+        "always polish again).",
+        minimum=0.0,
     )
     small_global_fraction: float = option(
         0.5,
@@ -258,21 +269,35 @@ _SMALLEST_SCALE = 1e-12
 
 
 def search(run: RunState, config: Config) -> None:
-    """CMA-ES, then L-BFGS-B from its best point; back to the same CMA-ES when it converges."""
+    """CMA-ES, then L-BFGS-B from its best point; back to the same CMA-ES when it converges.
+
+    The polish runs again after every stretch of the evolution strategy that found a better
+    point, as long as it keeps pace: once a polish has lowered J by less per evaluation than
+    ``polish_pace`` times the stretch before it did (a rugged or staircase landscape, where
+    forward differences mislead L-BFGS-B), the rest of the budget is the strategy's.
+    """
     small = run.budget.max_evals <= config.small_budget_per_dim * run.dim
     first = config.small_global_fraction if small else config.global_fraction
     evolution = _Evolution(run, config)
     if not evolution.advance(run.nfev + int(first * run.remaining)):
         return
     polished = np.inf
+    stretch_rate: float | None = None  # J lowered per evaluation by the last stretch
+    keeps_pace = True
     while True:
-        if run.best_f < polished and run.remaining >= run.dim + 1:
+        if keeps_pace and run.best_f < polished and run.remaining >= run.dim + 1:
             plan = _Polish(np.ones(run.dim), lazy=False)
             if small:
                 plan = _Polish(np.maximum(evolution.spread, _SMALLEST_SCALE), lazy=True)
+            started, before = run.nfev, run.best_f
             if not _polish(run, config, plan):
                 return
             polished = run.best_f
+            if stretch_rate is not None:
+                rate = (before - polished) / max(run.nfev - started, 1)
+                keeps_pace = rate >= config.polish_pace * stretch_rate
         stretch = max(int(config.global_fraction * run.remaining), 1)
+        started, before = run.nfev, run.best_f
         if not evolution.advance(run.nfev + stretch):
             return
+        stretch_rate = (before - run.best_f) / max(run.nfev - started, 1)

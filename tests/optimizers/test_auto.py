@@ -85,6 +85,39 @@ def test_a_converged_polish_resumes_the_same_evolution_strategy() -> None:
     assert result.fun < 1e-12 and result.nfev == 3000
 
 
+def _rugged(X: np.ndarray) -> np.ndarray:
+    """A bowl with a fine ripple: forward differences of the polish's step see only the ripple."""
+    width = BOX[:, 1] - BOX[:, 0]
+    centre = BOX.mean(axis=1) + 0.1 * width
+    bowl = np.sum(((X - centre) / width) ** 2, axis=1)
+    return bowl + 1e-4 * np.sum(np.sin(3e4 * X), axis=1)
+
+
+def _polish_episodes(batches: list[np.ndarray]) -> list[int]:
+    """Index of the first request of every polish (a run of difference batches)."""
+    width = BOX[:, 1] - BOX[:, 0]
+    flags = [_is_difference_batch(b, width) for b in batches]
+    return [i for i, f in enumerate(flags) if f and (i == 0 or not flags[i - 1])]
+
+
+def test_a_polish_that_loses_pace_to_the_strategy_is_not_run_again() -> None:
+    """On a rugged landscape every polish stalls; once one has lowered J more slowly per
+    evaluation than the strategy's stretch before it, the rest of the budget is the strategy's."""
+    result, paced = run(_rugged, BOX, 1500, seed=0)
+    _, unpaced = run(_rugged, BOX, 1500, seed=0, polish_pace=0.0)
+    episodes = _polish_episodes(paced.batches)
+    assert len(episodes) == 2  # the first polish, and the one that lost pace
+    assert len(_polish_episodes(unpaced.batches)) >= 5  # without the rule: after every stretch
+    width = BOX[:, 1] - BOX[:, 0]
+    last_polish_end = next(
+        i
+        for i in range(episodes[-1], len(paced.batches))
+        if not _is_difference_batch(paced.batches[i], width)
+    )
+    assert len(paced.batches) - last_polish_end > 20  # generations of the strategy to the end
+    assert result.nfev == paced.nfev == 1500
+
+
 @pytest.mark.parametrize("config", [{"global_fraction": 1.0}, {"step": 0.05}])
 @pytest.mark.parametrize("budget", [257, SMALL - 2])
 def test_configurations_keep_the_budget(config: dict, budget: int) -> None:
