@@ -65,6 +65,7 @@ from drivetune.cli.candidates import CHUNK_ROWS  # noqa: E402
 from drivetune.engine import Problem  # noqa: E402
 from drivetune.engine.blocks import DEFAULT_BLOCK  # noqa: E402
 from drivetune.engine.simulation import gain_matrix, run_batch  # noqa: E402
+from drivetune.host import cpu_info, microarchitecture, zen5_full_width  # noqa: E402
 from drivetune.jobs.threads import available_cores  # noqa: E402
 from testsupport.reference import reference_objective  # noqa: E402
 
@@ -145,17 +146,6 @@ def load_average() -> str:
     return " ".join(f"{v:.2f}" for v in os.getloadavg())
 
 
-def cpu_info() -> dict[str, str]:
-    """The first processor's ``/proc/cpuinfo`` fields (model name, vendor_id, cpu family, ...)."""
-    info: dict[str, str] = {}
-    for line in Path("/proc/cpuinfo").read_text().splitlines():
-        if not line.strip():
-            break
-        key, _, value = line.partition(":")
-        info[key.strip()] = value.strip()
-    return info
-
-
 def cpu_name() -> str:
     return cpu_info().get("model name", "unknown")
 
@@ -190,11 +180,11 @@ class Core(NamedTuple):
 def core_resources(info: dict[str, str], features: set[str], code_bits: int) -> Core:
     """The nominal resources of this host's core for vector code ``code_bits`` wide.
 
-    The core is named from its vendor, family and model (``bench/provenance.py``'s table), not
+    The core is named from its vendor, family and model (``drivetune.host``'s table), not
     guessed from feature flags. Zen 3 and Zen 4 have two 256-bit FMA pipes, two 256-bit FP add
     pipes, two 256-bit loads and one 256-bit store per cycle; Zen 4 runs a 512-bit instruction
     as two halves, so at 512 bits each resource retires half as many instructions. Zen 5 with
-    the 512-bit datapath (the server and desktop parts, ``provenance.ZEN5_FP512``) has two FMA
+    the 512-bit datapath (the server and desktop parts, ``drivetune.host.ZEN5_FP512``) has two FMA
     and two FP add pipes 512 bits wide, and its data cache serves two 512-bit loads and one
     512-bit store per cycle, or four loads and two stores of up to 256 bits (AMD's Zen 5
     software optimisation guide, pub. 58455). Other cores are assumed to be like Zen 4 (and
@@ -202,10 +192,10 @@ def core_resources(info: dict[str, str], features: set[str], code_bits: int) -> 
     """
     vendor, family = info.get("vendor_id", ""), int(info.get("cpu family", "0") or 0)
     model = int(info.get("model", "0") or 0)
-    arch = provenance.microarchitecture(vendor, family, model)
+    arch = microarchitecture(vendor, family, model)
     doubles = code_bits // 64
     amd = vendor == "AuthenticAMD"
-    if amd and family == 26 and provenance.zen5_full_width(model):
+    if amd and family == 26 and zen5_full_width(model):
         wide = code_bits > 256
         return Core(arch, doubles, 2, 2, 4, 2 if wide else 4, 1 if wide else 2)
     halves = 2 if code_bits > 256 else 1

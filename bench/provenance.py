@@ -3,9 +3,10 @@
 Every benchmark calls :func:`header` before its figures and :func:`footer` after them, so its
 output says, in one shared form that ``docsite/results_pages.py`` lifts onto the results page:
 
-- the machine: vendor, model name, family/model and the microarchitecture they mean (a table
-  of the vendors' family/model ranges, not a guess from feature flags), the widest vector
-  extension, the hypervisor, the cores this process may use and the CPU LLVM compiles for;
+- the machine: vendor, model name, family/model and the microarchitecture they mean (the
+  vendors' family/model ranges of :mod:`drivetune.host`, not a guess from feature flags), the
+  widest vector extension, the hypervisor, the cores this process may use and the CPU LLVM
+  compiles for;
 - the vector width the engine's kernel was *actually* compiled to, read from the compiled
   code (packed-double FMAs counted by register: zmm = 512-bit, ymm = 256-bit) — only for
   benchmarks of the engine (``kernel=True``; a fresh compile takes a few seconds);
@@ -37,82 +38,12 @@ from collections.abc import Callable, Sequence
 from datetime import UTC, datetime
 from pathlib import Path
 
+from drivetune.host import cpu_info, microarchitecture
+
 ROOT = Path(__file__).resolve().parents[1]
 
 #: The first line of the block (``docsite.results_pages.PROVENANCE_MARK``).
 MARK = "# provenance:"
-
-#: AMD family (decimal) → ordered (first model, last model, microarchitecture) ranges, from
-#: AMD's processor programming references (family 17h = 23, 19h = 25, 1Ah = 26).
-AMD_MODELS: dict[int, tuple[tuple[int, int, str], ...]] = {
-    23: (
-        (0x00, 0x0F, 'Zen / Zen+ ("Naples", "Summit/Pinnacle Ridge")'),
-        (0x10, 0x2F, 'Zen / Zen+ ("Raven Ridge", "Picasso")'),
-        (0x30, 0x3F, 'Zen 2 ("Rome")'),
-        (0x40, 0xFF, "Zen 2"),
-    ),
-    25: (
-        (0x00, 0x0F, 'Zen 3 ("Milan")'),
-        (0x10, 0x1F, 'Zen 4 ("Genoa")'),
-        (0x20, 0x2F, 'Zen 3 ("Vermeer")'),
-        (0x30, 0x5F, "Zen 3 / Zen 3+"),
-        (0x60, 0x7F, 'Zen 4 ("Raphael", "Phoenix")'),
-        (0xA0, 0xAF, 'Zen 4c ("Bergamo", "Siena")'),
-    ),
-    26: (
-        (0x00, 0x0F, 'Zen 5 ("Turin")'),
-        (0x10, 0x1F, 'Zen 5c ("Turin Dense")'),
-        (0x40, 0x4F, 'Zen 5 ("Granite Ridge")'),
-        (0x00, 0xFF, "Zen 5"),
-    ),
-}
-
-#: Family 26 (1Ah) model ranges whose cores have the full 512-bit FP datapath (the server and
-#: desktop parts); the mobile parts execute 512-bit instructions on a 256-bit datapath.
-ZEN5_FP512 = ((0x00, 0x1F), (0x40, 0x4F))
-
-
-def zen5_full_width(model: int) -> bool:
-    """Whether a family 26 (Zen 5) ``model`` has the 512-bit FP datapath."""
-    return any(first <= model <= last for first, last in ZEN5_FP512)
-
-
-#: Intel family 6 server/desktop models seen in this project's history.
-INTEL_MODELS: dict[int, str] = {
-    85: "Skylake-SP / Cascade Lake",
-    106: "Ice Lake-SP",
-    143: "Sapphire Rapids",
-    207: "Emerald Rapids",
-    79: "Broadwell",
-    63: "Haswell",
-}
-
-
-def cpu_info(text: str | None = None) -> dict[str, str]:
-    """The first processor's ``/proc/cpuinfo`` fields (vendor_id, cpu family, model, flags…)."""
-    if text is None:
-        try:
-            text = Path("/proc/cpuinfo").read_text(encoding="utf-8")
-        except OSError:
-            return {}
-    info: dict[str, str] = {}
-    for line in text.splitlines():
-        if not line.strip():
-            break
-        key, _, value = line.partition(":")
-        info[key.strip()] = value.strip()
-    return info
-
-
-def microarchitecture(vendor: str, family: int, model: int) -> str:
-    """The microarchitecture of a vendor's family/model, or a plain "unknown (…)"."""
-    if vendor == "AuthenticAMD":
-        for first, last, name in AMD_MODELS.get(family, ()):
-            if first <= model <= last:
-                return name
-    if vendor == "GenuineIntel" and family == 6 and model in INTEL_MODELS:
-        return INTEL_MODELS[model]
-    return f"unknown microarchitecture (vendor {vendor or '?'}, family {family}, model {model})"
 
 
 def vector_extensions(flags: set[str]) -> str:

@@ -59,6 +59,8 @@ ROOT_MODULES: dict[str, frozenset[str]] = {
     ),
     # the event-stream wire format, shared by the server and the client
     "sse.py": frozenset(FORBIDDEN) | {"client"},
+    # the processor's description, shared by the benchmarks and the reports: standard library only
+    "host.py": frozenset(FORBIDDEN) | {"client"},
 }
 
 

@@ -1,5 +1,5 @@
-"""``bench/provenance.py``: the machine named from family/model, the load judged, the compiled
-vector width read from assembly, one header that every benchmark prints."""
+"""``bench/provenance.py``: the machine described (:mod:`drivetune.host`), the load judged, the
+compiled vector width read from assembly, one header that every benchmark prints."""
 
 from __future__ import annotations
 
@@ -9,40 +9,10 @@ import sys
 import time
 from pathlib import Path
 
-import pytest
-
 from bench import provenance
 from docsite.results_pages import provenance_block
 
 BENCH = Path(__file__).resolve().parents[2] / "bench"
-
-
-@pytest.mark.parametrize(
-    ("vendor", "family", "model", "expected"),
-    [
-        ("AuthenticAMD", 26, 2, 'Zen 5 ("Turin")'),  # this session's machine: AVX-512
-        ("AuthenticAMD", 25, 17, 'Zen 4 ("Genoa")'),  # the machine of session 4's figures
-        ("AuthenticAMD", 25, 1, 'Zen 3 ("Milan")'),  # the machine of the older engine figures
-        ("AuthenticAMD", 25, 0x61, 'Zen 4 ("Raphael", "Phoenix")'),
-        ("AuthenticAMD", 26, 0x24, "Zen 5"),  # a mobile part: no codename claimed
-        ("AuthenticAMD", 23, 0x31, 'Zen 2 ("Rome")'),
-        ("GenuineIntel", 6, 85, "Skylake-SP / Cascade Lake"),
-    ],
-)
-def test_the_microarchitecture_comes_from_family_and_model(vendor, family, model, expected):
-    assert provenance.microarchitecture(vendor, family, model) == expected
-
-
-@pytest.mark.parametrize(
-    ("model", "full_width"), [(2, True), (0x11, True), (0x44, True), (0x24, False)]
-)
-def test_zen5_full_width_datapath_by_model(model: int, full_width: bool) -> None:
-    assert provenance.zen5_full_width(model) is full_width
-
-
-def test_an_unknown_cpu_is_called_unknown_not_guessed() -> None:
-    name = provenance.microarchitecture("GenuineIntel", 6, 1)
-    assert name.startswith("unknown") and "family 6, model 1" in name
 
 
 def test_the_vector_extension_is_the_widest_flag() -> None:

@@ -23,11 +23,11 @@ import math
 import os
 import platform
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any, cast
 
 import numpy as np
 
+from drivetune.host import cpu_description
 from drivetune.jobs.summary import summarize_fitness
 from drivetune.reports.repeatability.study import BenchConfig, RunRecord, StudyRuns
 from drivetune.reports.stats import (
@@ -212,27 +212,6 @@ def environment() -> dict[str, str]:
             len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
         ),
     }
-
-
-def cpu_description(cpuinfo: str | None = None) -> str:
-    """The processor a timing was taken on: its model name, vendor, family and model as
-    ``/proc/cpuinfo`` gives them (the platform's name where there is no such file)."""
-    if cpuinfo is None:
-        try:
-            cpuinfo = Path("/proc/cpuinfo").read_text(encoding="utf-8")
-        except OSError:
-            return platform.processor() or platform.machine()
-    fields: dict[str, str] = {}
-    for line in cpuinfo.splitlines():
-        if not line.strip():
-            break  # the first processor is enough
-        key, _, value = line.partition(":")
-        fields[key.strip()] = value.strip()
-    name = fields.get("model name") or platform.processor() or platform.machine()
-    if "cpu family" not in fields:
-        return name
-    vendor = fields.get("vendor_id", "?")
-    return f"{name} ({vendor}, family {fields['cpu family']} model {fields.get('model', '?')})"
 
 
 def build_report(
