@@ -75,8 +75,8 @@ def observer_figure(evidence: Evidence, out_dir: Path) -> Path:
 def pole_placement_figure(evidence: Evidence, out_dir: Path) -> Path:
     """Fig. 7: the three structures with the pole-placement gains, nominal inertia."""
     fig, (speed, torque) = plt.subplots(1, 2, figsize=(9, 3.4), sharex=True)
-    for structure, data in evidence.fig7.items():
-        response = simulate(structure, data["gains"], scenario=Scenario())
+    for structure, case in evidence.fig7.items():
+        response = simulate(structure, case.gains, scenario=Scenario())
         colour = COLOURS[structure]
         speed.plot(response.t, response.omega_load[0], color=colour, label=f"S{structure}")
         torque.plot(response.t, response.torque_motor[0], color=colour, lw=0.8)
@@ -94,11 +94,11 @@ def table1_figure(evidence: Evidence, out_dir: Path) -> Path:
     """Table 1: J (eq. 23) of every run against drivetune's runs and optimum."""
     fig, axes = plt.subplots(1, len(STRUCTURES), figsize=(9, 3.2))
     for ax, structure in zip(axes, STRUCTURES, strict=True):
-        J = [row["J"] for row in evidence.table1[structure]]
+        J = [row.J for row in evidence.table1[structure]]
         runs = np.arange(1, len(J) + 1)
         colours = ["tab:orange" if r == SELECTED_RUN else "tab:gray" for r in runs]
         ax.bar(runs, J, color=colours)
-        tuned = [run["J"] for run in evidence.tuned[structure]["runs"]]
+        tuned = [run.J for run in evidence.tuned[structure].runs]
         ax.axhline(min(tuned), color="k", ls="--", lw=1, label="drivetune optimum")
         low = min(min(J), min(tuned))
         ax.set_ylim(low * 0.995, max(J) * 1.002)
@@ -124,7 +124,7 @@ def metrics_figure(evidence: Evidence, out_dir: Path) -> Path:
             for k, inertia in enumerate(METRIC_INERTIAS):
                 ax.bar(
                     x + (k - 1) * width,
-                    [r["metrics"][inertia][metric] for r in runs],
+                    [r.metrics[inertia][metric] for r in runs],
                     width,
                     label=inertia,
                 )
@@ -142,8 +142,8 @@ def poles_figure(evidence: Evidence, out_dir: Path) -> Path:
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), sharey=True)
     for ax, name in zip(axes, GAIN_STYLES, strict=True):
         for structure in STRUCTURES:
-            sweep = evidence.evaluation(structure, name)["stability"]
-            points = np.array([p for row in sweep["reduced"]["poles"] for p in row])
+            sweep = evidence.evaluation(structure, name).stability
+            points = np.array([p for row in sweep.reduced.poles for p in row])
             ax.scatter(
                 points[:, 0],
                 points[:, 1],
@@ -235,13 +235,13 @@ def bench_figure(evidence: Evidence, out_dir: Path) -> Path:
 
 def optimizers_figure(evidence: Evidence, out_dir: Path) -> Path:
     """BiOA against PSO and GWO: J of every run at the same budget, per structure."""
-    report = evidence.repeatability["structures"]
-    fig, axes = plt.subplots(1, len(report), figsize=(9, 3.2))
-    for ax, (structure, data) in zip(np.atleast_1d(axes), report.items(), strict=True):
-        names = list(data["optimizers"])
-        best = data["best_seen"]
+    comparisons = evidence.repeatability
+    fig, axes = plt.subplots(1, len(comparisons), figsize=(9, 3.2))
+    for ax, (structure, data) in zip(np.atleast_1d(axes), comparisons.items(), strict=True):
+        names = list(data.optimizers)
+        best = data.best_seen
         for k, name in enumerate(names):
-            gaps = [(run["J"] - best) / best * 100 for run in data["optimizers"][name]["runs"]]
+            gaps = [(J - best) / best * 100 for J in data.optimizers[name].run_J]
             ax.scatter(np.full(len(gaps), k), np.maximum(gaps, 1e-9), s=12)
         ax.set_yscale("log")
         ax.set_xticks(range(len(names)), [n.upper() for n in names])

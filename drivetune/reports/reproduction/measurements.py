@@ -25,6 +25,7 @@ import numpy as np
 
 from drivetune.engine import (
     GAIN_NAMES,
+    GainEvaluation,
     Observer,
     Plant,
     Problem,
@@ -40,8 +41,11 @@ from drivetune.engine import (
     pole_placement_gains,
     simulate,
 )
+from drivetune.engine.metrics import Metrics
 from drivetune.engine.paper import SELECTED_RUN, TABLE1
 from drivetune.engine.scenarios import FIGURE_INERTIAS, FIGURE_SPEEDS
+from drivetune.jobs.outcome import RunOutcome
+from drivetune.jobs.summary import StudySummary
 from drivetune.reports.reproduction.config import (
     OBSERVER_OMEGAS,
     OPTIMIZERS,
@@ -106,7 +110,7 @@ def rise_time(t: np.ndarray, speed: np.ndarray, reference: float) -> float | Non
     return float(t[high[0]] - t[low[0]])
 
 
-def figure_case_metrics(response: Response, labels: tuple[str, ...]) -> dict[str, dict[str, Any]]:
+def figure_case_metrics(response: Response, labels: tuple[str, ...]) -> dict[str, Metrics]:
     """Metrics of each inertia row of a figure response: the engine's plus the phase metrics.
 
     Added to :func:`drivetune.engine.metrics_by_inertia`: ``rise_time`` (10-90 % of ω2),
@@ -151,27 +155,45 @@ def speed_label(speed: float) -> str:
     return f"{speed:g} p.u."
 
 
+@dataclass(frozen=True)
+class FigureMetrics:
+    """Figs. 10-13 measured for one gain set of one structure."""
+
+    #: Speed label → inertia label → :func:`figure_case_metrics`.
+    metrics: Mapping[str, Mapping[str, Metrics]]
+    #: Speed label → mean |ω2(T2n) − ω2(3·T2n)|: how much the load inertia moves the load speed.
+    inertia_sensitivity: Mapping[str, float]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe form: ``{"metrics": {speed: {inertia: {...}}}, "inertia_sensitivity"}``."""
+        return {
+            "metrics": {
+                speed: {inertia: dict(m) for inertia, m in rows.items()}
+                for speed, rows in self.metrics.items()
+            },
+            "inertia_sensitivity": dict(self.inertia_sensitivity),
+        }
+
+
 @dataclass
 class FigureResponses:
     """Responses of Figs. 10-13 for any gain set, simulated on demand and cached.
 
-    ``metrics(structure, gains_name, gains)[speed][inertia]`` holds
-    :func:`figure_case_metrics`; ``sensitivity`` (mean |ω2(T2n) − ω2(3·T2n)| per speed) measures
-    how much the load inertia changes the load speed. With ``bench`` the scenarios run on the
+    :meth:`measure` gives a :class:`FigureMetrics`. With ``bench`` the scenarios run on the
     simulated bench (:func:`bench_scenario`).
     """
 
     noise_sigma: float
     seed: int
     bench: bool = False
-    _cache: dict[tuple[int, str], dict[str, Any]] = field(default_factory=dict)
+    _cache: dict[tuple[int, str], FigureMetrics] = field(default_factory=dict)
 
-    def measure(self, structure: int, name: str, gains: dict[str, float]) -> dict[str, Any]:
+    def measure(self, structure: int, name: str, gains: dict[str, float]) -> FigureMetrics:
         """Metrics per speed and inertia, and the inertia sensitivity per speed."""
         key = (structure, name)
         if key not in self._cache:
             labels = tuple(inertia_label(s) for s in FIGURE_INERTIAS)
-            metrics: dict[str, Any] = {}
+            metrics: dict[str, dict[str, Metrics]] = {}
             sensitivity: dict[str, float] = {}
             for case in figure_scenarios(self.noise_sigma, self.seed):
                 scenario = bench_scenario(case.scenario) if self.bench else case.scenario
@@ -183,8 +205,150 @@ class FigureResponses:
                 sensitivity[speed] = float(
                     np.mean(np.abs(response.omega_load[nominal] - response.omega_load[heavy]))
                 )
-            self._cache[key] = {"metrics": metrics, "inertia_sensitivity": sensitivity}
+            self._cache[key] = FigureMetrics(metrics, sensitivity)
         return self._cache[key]
+
+
+@dataclass(frozen=True)
+class Fig7Case:
+    """Fig. 7 for one structure: the pole-placement gains and the metrics at T2n."""
+
+    gains: dict[str, float]
+    #: :func:`figure_case_metrics` at the nominal inertia.
+    metrics: Metrics
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe form: ``{"gains", "metrics"}``."""
+        return {"gains": dict(self.gains), "metrics": dict(self.metrics)}
+
+
+@dataclass(frozen=True)
+class TunedStudy:
+    """drivetune's own study of one structure (:func:`tuned_study`)."""
+
+    #: Every run, evaluated (gains, J, metrics, stability), in run order.
+    runs: tuple[RunOutcome, ...]
+    #: The study's summary: statistics, best and preferred run (the paper's rule).
+    summary: StudySummary
+
+    @property
+    def best(self) -> RunOutcome:
+        """The lowest-J run (the lowest index among equals)."""
+        return min(self.runs, key=lambda run: (run.J, run.index))
+
+    @property
+    def evaluation(self) -> GainEvaluation:
+        """The best run's gains, J, metrics and stability sweep."""
+        return run_evaluation(self.best)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe form: ``{"runs", "summary", "best"}``, a run as ``{"index", "gains", "J",
+        "stable", "metrics", "stability"}``."""
+        runs = [_run_dict(run) for run in self.runs]
+        return {"runs": runs, "summary": self.summary.to_dict(), "best": _run_dict(self.best)}
+
+
+def run_evaluation(run: RunOutcome) -> GainEvaluation:
+    """An evaluated run as the :class:`~drivetune.engine.GainEvaluation` of its gains."""
+    if run.stable is None or run.stability is None:
+        raise ValueError(f"run {run.index} was not evaluated")
+    return GainEvaluation(
+        gains=dict(run.gains),
+        J=run.J,
+        stable=run.stable,
+        metrics=dict(run.metrics.by_inertia),
+        stability=run.stability,
+        limits=run.metrics.limits,
+    )
+
+
+def _run_dict(run: RunOutcome) -> dict[str, Any]:
+    return {
+        "index": run.index,
+        "gains": dict(run.gains),
+        "J": run.J,
+        "stable": run.stable,
+        "metrics": run.metrics.to_dict(),
+        "stability": run.stored_stability,
+    }
+
+
+@dataclass(frozen=True)
+class FitnessStatistics:
+    """:func:`drivetune.jobs.summary.summarize_fitness` of a set of runs."""
+
+    count: int
+    best: float | None
+    median: float | None
+    worst: float | None
+    mean: float | None
+    std: float | None
+
+
+@dataclass(frozen=True)
+class PairTest:
+    """Two optimisers' J compared (:func:`drivetune.reports.stats.compare_samples`)."""
+
+    a: str
+    b: str
+    u: float | None
+    p_value: float | None
+    p_holm: float | None
+    a12: float | None
+    magnitude: str | None
+    lower: str | None
+    better: str | None
+
+
+@dataclass(frozen=True)
+class OptimiserRuns:
+    """One optimiser's runs on one structure in the repeatability study."""
+
+    J: FitnessStatistics
+    #: (median J − best seen) / |best seen|.
+    median_gap: float
+    #: J of every run, in run order.
+    run_J: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class OptimiserComparison:
+    """BiOA, PSO and GWO on one structure at equal budgets (:func:`repeatability`)."""
+
+    #: The lowest J any optimiser reached.
+    best_seen: float
+    optimizers: Mapping[str, OptimiserRuns]
+    #: Every pair of optimisers, in the study's order.
+    pairs: tuple[PairTest, ...]
+
+    @classmethod
+    def from_report(cls, report: Mapping[str, Any]) -> OptimiserComparison:
+        """Read one structure of the repeatability report
+        (:func:`drivetune.reports.repeatability.analysis.structure_report`)."""
+        return cls(
+            best_seen=report["best_seen"],
+            optimizers={
+                name: OptimiserRuns(
+                    J=FitnessStatistics(**cell["J"]),
+                    median_gap=cell["median_gap"],
+                    run_J=tuple(run["J"] for run in cell["runs"]),
+                )
+                for name, cell in report["optimizers"].items()
+            },
+            pairs=tuple(PairTest(**pair) for pair in report["pairs"]),
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """The report's summary of it: ``{"best_seen", "optimizers": {name: {"J",
+        "median_gap"}}, "pairs"}``."""
+        return {
+            "best_seen": self.best_seen,
+            "optimizers": {
+                name: {"J": dataclasses.asdict(cell.J), "median_gap": cell.median_gap}
+                for name, cell in self.optimizers.items()
+            },
+            "pairs": [dataclasses.asdict(pair) for pair in self.pairs],
+        }
 
 
 @dataclass
@@ -194,24 +358,24 @@ class Evidence:
     config: ReproductionConfig
     pole_placement: dict[int, PolePlacement]
     observer: ObserverAnalysis
-    fig7: dict[int, dict[str, Any]]
-    table1: dict[int, list[dict[str, Any]]]
-    tuned: dict[int, dict[str, Any]]
-    repeatability: dict[str, Any]
+    fig7: dict[int, Fig7Case]
+    table1: dict[int, tuple[GainEvaluation, ...]]
+    tuned: dict[int, TunedStudy]
+    repeatability: dict[int, OptimiserComparison]
     figures: FigureResponses
     bench_figures: FigureResponses
 
     def gains(self, structure: int, name: str) -> dict[str, float]:
         """A named gain set: ``"runN"`` (Table 1) or ``"tuned"``."""
         if name == "tuned":
-            return dict(self.tuned[structure]["best"]["gains"])
+            return dict(self.tuned[structure].best.gains)
         return table1_gains(structure, int(name.removeprefix("run")))
 
-    def figure(self, structure: int, name: str) -> dict[str, Any]:
+    def figure(self, structure: int, name: str) -> FigureMetrics:
         """Figs. 10-13 metrics of a named gain set (see :class:`FigureResponses`)."""
         return self.figures.measure(structure, name, self.gains(structure, name))
 
-    def bench_figure(self, structure: int, name: str) -> dict[str, Any]:
+    def bench_figure(self, structure: int, name: str) -> FigureMetrics:
         """The same metrics on the simulated bench (:func:`bench_scenario`)."""
         return self.bench_figures.measure(structure, name, self.gains(structure, name))
 
@@ -220,13 +384,11 @@ class Evidence:
         simulation's, so a response claim's measurement reads the bench."""
         return dataclasses.replace(self, figures=self.bench_figures)
 
-    def evaluation(self, structure: int, name: str) -> dict[str, Any]:
+    def evaluation(self, structure: int, name: str) -> GainEvaluation:
         """J, metrics at T2n/3T2n/5T2n and the stability sweep of a named gain set."""
         if name == "tuned":
-            best: dict[str, Any] = self.tuned[structure]["best"]
-            return best
-        run: dict[str, Any] = self.table1[structure][int(name.removeprefix("run")) - 1]
-        return run
+            return self.tuned[structure].evaluation
+        return self.table1[structure][int(name.removeprefix("run")) - 1]
 
 
 @dataclass(frozen=True)
@@ -335,40 +497,36 @@ def tradeoff_knee(rows: Sequence[Mapping[str, Any]]) -> float | None:
     return float(usable[int(np.argmin(distance))]["omega"])
 
 
-def fig7() -> dict[int, dict[str, Any]]:
+def fig7() -> dict[int, Fig7Case]:
     """Fig. 7: each structure with the pole-placement gains, nominal inertia, the default scenario.
 
     Structure 3 gets Structure 2's gains and ``td`` = :data:`FIG7_TD`.
     """
-    out: dict[int, dict[str, Any]] = {}
+    out: dict[int, Fig7Case] = {}
     for structure in (1, 2, 3):
         gains = pole_placement_gains(structure, POLE_OMEGA, POLE_XI)
         if structure == 3:
             gains["td"] = FIG7_TD
         response = simulate(structure, gains, scenario=Scenario())
         metrics = figure_case_metrics(response, ("T2n",))["T2n"]
-        out[structure] = {"gains": gains, "metrics": metrics}
+        out[structure] = Fig7Case(gains, metrics)
     return out
 
 
-def table1_evaluations() -> dict[int, list[dict[str, Any]]]:
+def table1_evaluations() -> dict[int, tuple[GainEvaluation, ...]]:
     """Every Table 1 row under drivetune's default problem of its structure (eq. 23 + metrics)."""
-    out: dict[int, list[dict[str, Any]]] = {}
+    out: dict[int, tuple[GainEvaluation, ...]] = {}
     for structure in STRUCTURES:
         problem = Problem(structure=structure)
-        out[structure] = [
-            evaluate_gains(problem, gains_vector(structure, gains)).to_dict()
-            for gains in TABLE1[structure]
-        ]
+        out[structure] = tuple(
+            evaluate_gains(problem, gains_vector(structure, gains)) for gains in TABLE1[structure]
+        )
     return out
 
 
-def tuned_study(config: ReproductionConfig, structure: int, tick: Tick) -> dict[str, Any]:
-    """drivetune's own study of a structure: BiOA, ``runs`` × ``budget``, through the jobs runner.
-
-    Returns the runs (gains, J, metrics, stability), the summary (best and preferred run by the
-    paper's rule) and ``best`` (the lowest-J run).
-    """
+def tuned_study(config: ReproductionConfig, structure: int, tick: Tick) -> TunedStudy:
+    """drivetune's own study of a structure: BiOA, ``runs`` × ``budget``, through the jobs runner:
+    the evaluated runs and the summary (best and preferred run by the paper's rule)."""
     from drivetune.jobs.runner import execute_run, run_study_in_process
 
     def execute(spec: Any, index: int, callback: Any) -> Any:
@@ -385,22 +543,10 @@ def tuned_study(config: ReproductionConfig, structure: int, tick: Tick) -> dict[
         "name": f"reproduction S{structure}",
     }
     result = run_study_in_process(spec, execute=execute)
-    runs = [
-        {
-            "index": o.index,
-            "gains": dict(o.gains),
-            "J": o.J,
-            "stable": o.stable,
-            "metrics": o.metrics.to_dict(),
-            "stability": o.stored_stability,
-        }
-        for o in result.runs
-    ]
-    best = min(runs, key=lambda r: (r["J"], r["index"]))
-    return {"runs": runs, "summary": result.summary.to_dict(), "best": best}
+    return TunedStudy(runs=tuple(result.runs), summary=result.summary)
 
 
-def repeatability(config: ReproductionConfig, tick: Tick) -> dict[str, Any]:
+def repeatability(config: ReproductionConfig, tick: Tick) -> dict[int, OptimiserComparison]:
     """BiOA, PSO and GWO at equal budgets on Structures 1 and 3 (the repeatability study)."""
     from drivetune.reports.repeatability.analysis import build_report
     from drivetune.reports.repeatability.study import BenchConfig, problem_of, run_study
@@ -417,7 +563,11 @@ def repeatability(config: ReproductionConfig, tick: Tick) -> dict[str, Any]:
     for structure in STRUCTURES:
         problem = problem_of(structure)
         problems[structure] = (problem.gain_names, problem.bounds_array)
-    return build_report(bench, study, problems)
+    report = build_report(bench, study, problems)
+    return {
+        structure: OptimiserComparison.from_report(report["structures"][str(structure)])
+        for structure in STRUCTURES
+    }
 
 
 def repeatability_units(config: ReproductionConfig) -> int:

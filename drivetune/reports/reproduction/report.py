@@ -100,31 +100,22 @@ def _gains_summary(evidence: Evidence) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for structure in STRUCTURES:
         tuned = evidence.tuned[structure]
+        best = tuned.best
         out[str(structure)] = {
             "run5": {
                 "gains": evidence.gains(structure, f"run{SELECTED_RUN}"),
-                "J": evidence.table1[structure][SELECTED_RUN - 1]["J"],
+                "J": evidence.table1[structure][SELECTED_RUN - 1].J,
             },
-            "tuned": {"gains": tuned["best"]["gains"], "J": tuned["best"]["J"]},
-            "table1_J": [row["J"] for row in evidence.table1[structure]],
-            "tuned_J": [run["J"] for run in tuned["runs"]],
-            "tuned_preferred_run": tuned["summary"]["preferred_run_index"],
+            "tuned": {"gains": dict(best.gains), "J": best.J},
+            "table1_J": [row.J for row in evidence.table1[structure]],
+            "tuned_J": [run.J for run in tuned.runs],
+            "tuned_preferred_run": tuned.summary.preferred_run_index,
         }
     return out
 
 
 def _repeatability_summary(evidence: Evidence) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for structure, report in evidence.repeatability["structures"].items():
-        out[structure] = {
-            "best_seen": report["best_seen"],
-            "optimizers": {
-                name: {"J": cell["J"], "median_gap": cell["median_gap"]}
-                for name, cell in report["optimizers"].items()
-            },
-            "pairs": report["pairs"],
-        }
-    return out
+    return {str(s): comparison.to_dict() for s, comparison in evidence.repeatability.items()}
 
 
 @contextmanager

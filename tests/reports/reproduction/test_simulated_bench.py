@@ -21,6 +21,7 @@ from drivetune.reports.reproduction.claims import (
 from drivetune.reports.reproduction.measurements import (
     BENCH_DELAY_SAMPLES,
     BENCH_ENCODER_PULSES,
+    FigureMetrics,
     bench_scenario,
     figure_case_metrics,
 )
@@ -45,12 +46,12 @@ class FakeEvidence:
     bench: dict[int, Any]
     reading_bench: bool = field(default=False)
 
-    def figure(self, structure: int, _name: str) -> dict[str, Any]:
+    def figure(self, structure: int, _name: str) -> FigureMetrics:
         source = self.bench if self.reading_bench else self.sim
-        return {"metrics": source[structure]}
+        return FigureMetrics(source[structure], {})
 
-    def bench_figure(self, structure: int, _name: str) -> dict[str, Any]:
-        return {"metrics": self.bench[structure]}
+    def bench_figure(self, structure: int, _name: str) -> FigureMetrics:
+        return FigureMetrics(self.bench[structure], {})
 
     def on_bench(self) -> FakeEvidence:
         return FakeEvidence(self.sim, self.bench, reading_bench=True)

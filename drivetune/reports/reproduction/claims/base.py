@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+from drivetune.engine.metrics import Metrics
 from drivetune.engine.paper import SELECTED_RUN
 from drivetune.reports.reproduction.measurements import (
     STRUCTURES,
@@ -78,6 +79,14 @@ class Claim:
         return "; ".join(statements) + f"; {AGGREGATION}"
 
 
+def defined(metrics: Metrics, name: str) -> float:
+    """A metric that every response defines (an ITAE, the score), as a float."""
+    value = metrics[name]
+    if value is None:
+        raise ValueError(f"{name}: undefined for this response")
+    return value
+
+
 def gains_label(name: str) -> str:
     return "tuned" if name == "tuned" else "paper"
 
@@ -108,8 +117,8 @@ def compare(
                         rule.check(
                             f"{name_label(name)}, {s}, {i}",
                             gains_label(name),
-                            a=fa["metrics"][s][i][metric],
-                            b=fb["metrics"][s][i][metric],
+                            a=fa.metrics[s][i][metric],
+                            b=fb.metrics[s][i][metric],
                         )
                     )
         return checks
@@ -133,7 +142,7 @@ def each_structure(
                         rule.check(
                             f"{name_label(name)}, S{structure}, {s}, {i}",
                             gains_label(name),
-                            value=figure["metrics"][s][i][metric],
+                            value=figure.metrics[s][i][metric],
                         )
                     )
         return checks
@@ -148,7 +157,7 @@ def series_over_inertia(rule: Rule, metric: str, speed: float) -> Measure:
         checks = []
         for name in names:
             for structure in STRUCTURES:
-                rows = evidence.figure(structure, name)["metrics"][speed_label(speed)]
+                rows = evidence.figure(structure, name).metrics[speed_label(speed)]
                 values = {label: rows[label][metric] for label in ("T2n", "2T2n", "3T2n")}
                 checks.append(
                     rule.check(

@@ -11,6 +11,7 @@ from drivetune.reports.reproduction.claims.base import (
     MARGIN,
     Claim,
     Measure,
+    defined,
     gains_label,
     joined,
     name_label,
@@ -57,13 +58,13 @@ def _speed_ranges(evidence: Evidence, names: Sequence[str]) -> list[Check]:
     structure); effective where it stays within :data:`EFFECTIVE_RATIO`."""
     checks = []
     for name in names:
-        figures = {s: evidence.figure(s, name)["metrics"] for s in STRUCTURES}
+        figures = {s: evidence.figure(s, name).metrics for s in STRUCTURES}
         for structure, speed, effective in SPEED_RANGES:
             s = speed_label(speed)
             ratios = {}
             for scale in INERTIAS:
                 i = inertia_label(scale)
-                scores = {k: figures[k][s][i]["score"] for k in STRUCTURES}
+                scores = {k: defined(figures[k][s][i], "score") for k in STRUCTURES}
                 ratios[i] = scores[structure] / min(scores.values())
             label = f"{name_label(name)}, S{structure}, {s}"
             worst = max(ratios.values())
@@ -87,8 +88,8 @@ def _bench_against_simulation(evidence: Evidence, names: Sequence[str]) -> list[
     checks = []
     for name in names:
         for structure in STRUCTURES:
-            simulated = evidence.figure(structure, name)["metrics"]
-            bench = evidence.bench_figure(structure, name)["metrics"]
+            simulated = evidence.figure(structure, name).metrics
+            bench = evidence.bench_figure(structure, name).metrics
             for speed in ALL_SPEEDS:
                 for scale in INERTIAS:
                     s, i = speed_label(speed), inertia_label(scale)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from drivetune.reports.reproduction.claims.base import MARGIN, Claim
+from drivetune.reports.reproduction.claims.base import MARGIN, Claim, defined
 from drivetune.reports.reproduction.measurements import (
     Evidence,
 )
@@ -64,7 +64,7 @@ def _observer_knee(evidence: Evidence, _names: Sequence[str]) -> list[Check]:
 
 
 def _fig7_s3_best(evidence: Evidence, _names: Sequence[str]) -> list[Check]:
-    itae = {s: evidence.fig7[s]["metrics"]["itae_track"] for s in (1, 2, 3)}
+    itae = {s: defined(evidence.fig7[s].metrics, "itae_track") for s in (1, 2, 3)}
     better = 1 if itae[1] < itae[2] else 2
     return [
         FIG7_BEST_RULE.check(
@@ -74,7 +74,7 @@ def _fig7_s3_best(evidence: Evidence, _names: Sequence[str]) -> list[Check]:
             b=min(itae[1], itae[2]),
         ),
         FIG7_OVERSHOOT_RULE.check(
-            "overshoot of ω2, S3", "paper", value=evidence.fig7[3]["metrics"]["overshoot_pct"]
+            "overshoot of ω2, S3", "paper", value=evidence.fig7[3].metrics["overshoot_pct"]
         ),
     ]
 
@@ -86,8 +86,8 @@ def _fig7_similar(evidence: Evidence, _names: Sequence[str]) -> list[Check]:
             FIG7_SIMILAR_RULE.check(
                 f"{label}, S1 and S2",
                 "paper",
-                a=evidence.fig7[1]["metrics"][metric],
-                b=evidence.fig7[2]["metrics"][metric],
+                a=evidence.fig7[1].metrics[metric],
+                b=evidence.fig7[2].metrics[metric],
             )
         )
     return checks
@@ -98,8 +98,8 @@ def _fig7_delay(evidence: Evidence, _names: Sequence[str]) -> list[Check]:
         FIG7_DELAY_RULE.check(
             f"ITAE of {label}, S3 (lag) against S2",
             "paper",
-            a=evidence.fig7[3]["metrics"][metric],
-            b=evidence.fig7[2]["metrics"][metric],
+            a=evidence.fig7[3].metrics[metric],
+            b=evidence.fig7[2].metrics[metric],
         )
         for metric, label in (("itae_track", "tracking"), ("itae_tors", "torsion"))
     ]

@@ -17,16 +17,16 @@ from drivetune.reports.reproduction.verdicts import (
 
 def _bioa_superior(evidence: Evidence, _names: Sequence[str]) -> list[Check]:
     checks = []
-    for structure, report in evidence.repeatability["structures"].items():
-        for pair in report["pairs"]:
-            if pair["a"] != "bioa":
+    for structure, comparison in evidence.repeatability.items():
+        for pair in comparison.pairs:
+            if pair.a != "bioa":
                 continue
             checks.append(
                 BIOA_RULE.check(
-                    f"S{structure}, BiOA against {pair['b'].upper()}",
+                    f"S{structure}, BiOA against {pair.b.upper()}",
                     "tuned",
-                    a12=pair["a12"],
-                    p_holm=pair["p_holm"],
+                    a12=pair.a12,
+                    p_holm=pair.p_holm,
                 )
             )
     return checks
@@ -34,13 +34,13 @@ def _bioa_superior(evidence: Evidence, _names: Sequence[str]) -> list[Check]:
 
 def _bioa_repeatable(evidence: Evidence, _names: Sequence[str]) -> list[Check]:
     checks = []
-    for structure, report in evidence.repeatability["structures"].items():
-        J = report["optimizers"]["bioa"]["J"]
+    for structure, comparison in evidence.repeatability.items():
+        J = comparison.optimizers["bioa"].J
+        if J.worst is None or J.best is None:
+            raise ValueError(f"S{structure}: BiOA has no runs")
         checks.append(
             BIOA_SPREAD_RULE.check(
-                f"S{structure}, {J['count']} BiOA runs",
-                "tuned",
-                value=(J["worst"] - J["best"]) / J["best"],
+                f"S{structure}, {J.count} BiOA runs", "tuned", value=(J.worst - J.best) / J.best
             )
         )
     return checks

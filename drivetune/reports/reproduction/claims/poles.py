@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import Any
 
+from drivetune.engine.stability import StabilitySweep
 from drivetune.reports.reproduction.claims.base import Claim, Measure, gains_label, name_label
 from drivetune.reports.reproduction.measurements import (
     STRUCTURES,
@@ -19,9 +19,8 @@ from drivetune.reports.reproduction.verdicts import (
 )
 
 
-def _poles(evidence: Evidence, structure: int, name: str) -> dict[str, Any]:
-    stability: dict[str, Any] = evidence.evaluation(structure, name)["stability"]
-    return stability
+def _poles(evidence: Evidence, structure: int, name: str) -> StabilitySweep:
+    return evidence.evaluation(structure, name).stability
 
 
 def _fig9_stable(evidence: Evidence, names: Sequence[str]) -> list[Check]:
@@ -29,12 +28,13 @@ def _fig9_stable(evidence: Evidence, names: Sequence[str]) -> list[Check]:
     for name in names:
         for structure in STRUCTURES:
             sweep = _poles(evidence, structure, name)
-            for model in ("reduced", "full_loop"):
-                stable = sweep[model]["stable"]
+            for model, stable in (
+                ("eqs. (6)-(7)", sweep.reduced.stable),
+                ("full sampled-data loop", sweep.full_loop.stable),
+            ):
                 checks.append(
                     FIG9_STABLE_RULE.check(
-                        f"{name_label(name)}, S{structure}, "
-                        + ("eqs. (6)-(7)" if model == "reduced" else "full sampled-data loop"),
+                        f"{name_label(name)}, S{structure}, {model}",
                         gains_label(name),
                         value=float(sum(stable)) / len(stable),
                     )
@@ -43,7 +43,7 @@ def _fig9_stable(evidence: Evidence, names: Sequence[str]) -> list[Check]:
 
 
 def _over_sweep(
-    rule: Rule, per_scale: Callable[[dict[str, Any]], list[float]], *, a: int, b: int
+    rule: Rule, per_scale: Callable[[StabilitySweep], list[float]], *, a: int, b: int
 ) -> Measure:
     """Checks of ``rule`` on ``a = per_scale(sweep of S{a})`` against S{b}'s, per inertia."""
 
@@ -52,7 +52,7 @@ def _over_sweep(
         for name in names:
             first, second = (_poles(evidence, s, name) for s in (a, b))
             for scale, va, vb in zip(
-                first["t2_scales"], per_scale(first), per_scale(second), strict=True
+                first.t2_scales, per_scale(first), per_scale(second), strict=True
             ):
                 checks.append(
                     rule.check(
@@ -64,14 +64,14 @@ def _over_sweep(
     return measure
 
 
-def _dominant_poles(sweep: dict[str, Any]) -> list[float]:
+def _dominant_poles(sweep: StabilitySweep) -> list[float]:
     """Real part of the rightmost reduced pole at each inertia of a sweep."""
-    return [max(p[0] for p in row) for row in sweep["reduced"]["poles"]]
+    return [max(p[0] for p in row) for row in sweep.reduced.poles]
 
 
-def _min_damping(sweep: dict[str, Any]) -> list[float]:
+def _min_damping(sweep: StabilitySweep) -> list[float]:
     """Minimum damping ratio of the reduced poles at each inertia of a sweep."""
-    return list(sweep["reduced"]["min_damping"])
+    return list(sweep.reduced.min_damping)
 
 
 FIG9_STABLE_RULE = AtLeast("the share of the T2n…5·T2n sweep that is stable", 1.0)

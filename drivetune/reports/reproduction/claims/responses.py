@@ -38,7 +38,7 @@ from drivetune.reports.reproduction.verdicts import (
 def _inertia_sensitivity(evidence: Evidence, names: Sequence[str]) -> list[Check]:
     checks = []
     for name in names:
-        s1, s3 = (evidence.figure(s, name)["inertia_sensitivity"] for s in (1, 3))
+        s1, s3 = (evidence.figure(s, name).inertia_sensitivity for s in (1, 3))
         for speed in s1:
             checks.append(
                 ROBUST_RULE.check(

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Any
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
 from drivetune.engine import DEFAULT_BOUNDS, METRIC_INERTIAS
+from drivetune.engine.metrics import Metrics
 from drivetune.engine.paper import SELECTED_RUN
 from drivetune.jobs.selection import Candidate, select_preferred_run
 from drivetune.reports.reproduction.claims.base import Claim
@@ -25,7 +25,7 @@ from drivetune.reports.reproduction.verdicts import (
 
 
 def _table1_J(evidence: Evidence, structure: int) -> np.ndarray:
-    return np.array([row["J"] for row in evidence.table1[structure]])
+    return np.array([row.J for row in evidence.table1[structure]])
 
 
 def _table1_spread(evidence: Evidence, _names: Sequence[str]) -> list[Check]:
@@ -37,7 +37,7 @@ def _table1_spread(evidence: Evidence, _names: Sequence[str]) -> list[Check]:
                 f"Table 1, S{structure}", "paper", value=float((J.max() - J.min()) / J.min())
             )
         )
-        tuned = np.array([run["J"] for run in evidence.tuned[structure]["runs"]])
+        tuned = np.array([run.J for run in evidence.tuned[structure].runs])
         checks.append(
             TABLE1_SPREAD_RULE.check(
                 f"drivetune's {tuned.size} runs, S{structure}",
@@ -52,7 +52,7 @@ def _table1_optimal(evidence: Evidence, _names: Sequence[str]) -> list[Check]:
     checks = []
     for structure in STRUCTURES:
         J = _table1_J(evidence, structure)
-        optimum = evidence.tuned[structure]["best"]["J"]
+        optimum = evidence.tuned[structure].best.J
         for label, value in (
             (f"run {SELECTED_RUN}", J[SELECTED_RUN - 1]),
             ("best run of Table 1", J.min()),
@@ -78,12 +78,8 @@ def _table1_differ(evidence: Evidence, _names: Sequence[str]) -> list[Check]:
     for structure in STRUCTURES:
         feedback = [n for n in ("k1", "k4", "k7") if n in DEFAULT_BOUNDS[structure]]
         for label, gains, kind in (
-            ("Table 1", [row["gains"] for row in evidence.table1[structure]], "paper"),
-            (
-                "drivetune's runs",
-                [run["gains"] for run in evidence.tuned[structure]["runs"]],
-                "tuned",
-            ),
+            ("Table 1", [row.gains for row in evidence.table1[structure]], "paper"),
+            ("drivetune's runs", [run.gains for run in evidence.tuned[structure].runs], "tuned"),
         ):
             widest = max(feedback, key=lambda n: _gain_range(gains, n, structure))
             checks.append(
@@ -96,10 +92,10 @@ def _table1_differ(evidence: Evidence, _names: Sequence[str]) -> list[Check]:
     return checks
 
 
-def _fig8_metrics(evidence: Evidence, structure: int, kind: str) -> list[dict[str, dict[str, Any]]]:
+def _fig8_metrics(evidence: Evidence, structure: int, kind: str) -> list[Mapping[str, Metrics]]:
     if kind == "paper":
-        return [row["metrics"] for row in evidence.table1[structure]]
-    return [run["metrics"] for run in evidence.tuned[structure]["runs"]]
+        return [row.metrics for row in evidence.table1[structure]]
+    return [run.metrics.by_inertia for run in evidence.tuned[structure].runs]
 
 
 FIG8_METRICS: tuple[str, ...] = ("rmse_track", "rmse_tors", "itae_track", "itae_tors")
@@ -148,7 +144,7 @@ def _run5_selection(evidence: Evidence, _names: Sequence[str]) -> list[Check]:
     checks = []
     for structure in STRUCTURES:
         candidates = [
-            Candidate(index=i, J=row["J"], gains=row["gains"])
+            Candidate(index=i, J=row.J, gains=row.gains)
             for i, row in enumerate(evidence.table1[structure])
         ]
         bounds = {n: list(b) for n, b in DEFAULT_BOUNDS[structure].items()}
