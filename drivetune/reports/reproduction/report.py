@@ -160,7 +160,10 @@ def reproduce(config: ReproductionConfig, *, progress: bool | None = None) -> Re
         "claims": rows,
         "gains": _gains_summary(evidence),
         "repeatability": _repeatability_summary(evidence),
-        "sensitivity": {"rows": sensitivity, "closest": sensitivity_study.closest(sensitivity)},
+        "sensitivity": {
+            "rows": [row.to_dict() for row in sensitivity],
+            "closest": sensitivity_study.closest(sensitivity),
+        },
         "seconds": time.perf_counter() - start,
     }
     return Reproduction(report=report, evidence=evidence)

@@ -19,6 +19,7 @@ import numpy as np
 
 from drivetune.engine import Problem, gains_vector
 from drivetune.engine.paper import SELECTED_RUN, TABLE1
+from drivetune.jobs.outcome import RunOutcome
 from drivetune.reports.reproduction.config import ReproductionConfig
 from drivetune.reports.reproduction.measurements import STRUCTURES
 
@@ -63,9 +64,44 @@ def units(config: ReproductionConfig) -> int:
     return len(variants(config)) * len(STRUCTURES) * config.sensitivity_runs
 
 
+@dataclass(frozen=True)
+class SensitivityRow:
+    """One variant × structure: its optimum and the gaps of Table 1's runs to it."""
+
+    variant: Variant
+    structure: int
+    #: J and gains of the best of the variant's runs.
+    optimum_J: float
+    optimum_gains: dict[str, float]
+    #: J of Table 1's runs under the variant's problem, in run order.
+    table1_J: tuple[float, ...]
+    #: (J_run − best) / best per run, best the lower of the optimum and Table 1's best.
+    gaps: tuple[float, ...]
+
+    @property
+    def gap_median(self) -> float:
+        return float(np.median(self.gaps))
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe form: ``{"variant", "axis", "overrides", "structure", "optimum": {"J",
+        "gains"}, "table1_J", "gaps", "gap_run5", "gap_best", "gap_median"}``."""
+        return {
+            "variant": self.variant.label,
+            "axis": self.variant.axis,
+            "overrides": self.variant.overrides,
+            "structure": self.structure,
+            "optimum": {"J": self.optimum_J, "gains": dict(self.optimum_gains)},
+            "table1_J": list(self.table1_J),
+            "gaps": list(self.gaps),
+            "gap_run5": self.gaps[SELECTED_RUN - 1],
+            "gap_best": min(self.gaps),
+            "gap_median": self.gap_median,
+        }
+
+
 def _optimum(
     config: ReproductionConfig, problem: dict[str, Any], tick: Tick, label: str
-) -> dict[str, Any]:
+) -> RunOutcome:
     from drivetune.jobs.runner import execute_run, run_study_in_process
 
     def execute(spec: Any, index: int, callback: Any) -> Any:
@@ -81,16 +117,11 @@ def _optimum(
         "seed": config.seed,
     }
     result = run_study_in_process(spec, execute=execute)
-    best = min(result.runs, key=lambda o: (o.J, o.index))
-    return {"J": best.J, "gains": dict(best.gains)}
+    return min(result.runs, key=lambda o: (o.J, o.index))
 
 
-def sensitivity(config: ReproductionConfig, tick: Tick) -> list[dict[str, Any]]:
-    """Each variant × structure: its optimum and the gaps of Table 1's runs to it.
-
-    Returns rows ``{"variant", "axis", "overrides", "structure", "optimum": {"J", "gains"},
-    "table1_J", "gaps", "gap_run5", "gap_best", "gap_median"}``.
-    """
+def sensitivity(config: ReproductionConfig, tick: Tick) -> list[SensitivityRow]:
+    """Each variant × structure: its optimum and the gaps of Table 1's runs to it."""
     rows = []
     for variant in variants(config):
         for structure in STRUCTURES:
@@ -98,33 +129,29 @@ def sensitivity(config: ReproductionConfig, tick: Tick) -> list[dict[str, Any]]:
             optimum = _optimum(config, problem, tick, f"S{structure} {variant.label}")
             X = np.array([gains_vector(structure, g) for g in TABLE1[structure]])
             J = Problem.from_dict(problem).evaluate(X).J
-            best = min(optimum["J"], float(J.min()))
+            best = min(optimum.J, float(J.min()))
             gaps = (J - best) / best
             rows.append(
-                {
-                    "variant": variant.label,
-                    "axis": variant.axis,
-                    "overrides": variant.overrides,
-                    "structure": structure,
-                    "optimum": optimum,
-                    "table1_J": [float(v) for v in J],
-                    "gaps": [float(g) for g in gaps],
-                    "gap_run5": float(gaps[SELECTED_RUN - 1]),
-                    "gap_best": float(gaps.min()),
-                    "gap_median": float(np.median(gaps)),
-                }
+                SensitivityRow(
+                    variant=variant,
+                    structure=structure,
+                    optimum_J=optimum.J,
+                    optimum_gains=dict(optimum.gains),
+                    table1_J=tuple(float(v) for v in J),
+                    gaps=tuple(float(g) for g in gaps),
+                )
             )
     return rows
 
 
-def closest(rows: list[dict[str, Any]]) -> dict[str, Any]:
+def closest(rows: list[SensitivityRow]) -> dict[str, Any]:
     """Per structure, the variant where Table 1's median gap is smallest; and whether one variant
     is closest for both structures."""
     best: dict[str, Any] = {}
     for structure in STRUCTURES:
-        mine = [r for r in rows if r["structure"] == structure]
+        mine = [r for r in rows if r.structure == structure]
         if mine:
-            top = min(mine, key=lambda r: r["gap_median"])
-            best[str(structure)] = {"variant": top["variant"], "gap_median": top["gap_median"]}
+            top = min(mine, key=lambda r: r.gap_median)
+            best[str(structure)] = {"variant": top.variant.label, "gap_median": top.gap_median}
     labels = {v["variant"] for v in best.values()}
     return {"by_structure": best, "one_variant_fits_both": len(labels) == 1}

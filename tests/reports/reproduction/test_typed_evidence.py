@@ -23,7 +23,7 @@ from drivetune.engine.scenarios import FIGURE_INERTIAS
 from drivetune.jobs.runner import run_study_in_process
 from drivetune.reports.repeatability.analysis import build_report
 from drivetune.reports.repeatability.study import BenchConfig, problem_of, run_study
-from drivetune.reports.reproduction import measurements
+from drivetune.reports.reproduction import measurements, sensitivity
 from drivetune.reports.reproduction.config import OPTIMIZERS, ReproductionConfig
 from drivetune.reports.reproduction.measurements import (
     FIG7_TD,
@@ -157,3 +157,36 @@ def test_the_figure_metrics_write_what_the_dict_held(bench: bool) -> None:
             np.mean(np.abs(response.omega_load[nominal] - response.omega_load[heavy]))
         )
     _same_json(typed.to_dict(), {"metrics": metrics, "inertia_sensitivity": sensitivity})
+
+
+def test_the_sensitivity_rows_write_what_the_dicts_held() -> None:
+    rows = sensitivity.sensitivity(REDUCED, _no_tick)
+    assert [(r.variant, r.structure) for r in rows] == [
+        (v, s) for v in sensitivity.variants(REDUCED) for s in STRUCTURES
+    ]
+    for row in rows:
+        problem = {"structure": row.structure, **row.variant.overrides}
+        spec = {
+            "problem": problem,
+            "optimizer": {"name": "bioa"},
+            "budget": {"max_evals": REDUCED.budget},
+            "runs": REDUCED.sensitivity_runs,
+            "seed": REDUCED.seed,
+        }
+        best_run = min(run_study_in_process(spec).runs, key=lambda o: (o.J, o.index))
+        X = np.array([gains_vector(row.structure, g) for g in TABLE1[row.structure]])
+        J = Problem.from_dict(problem).evaluate(X).J
+        gaps = (J - min(best_run.J, float(J.min()))) / min(best_run.J, float(J.min()))
+        replaced = {
+            "variant": row.variant.label,
+            "axis": row.variant.axis,
+            "overrides": row.variant.overrides,
+            "structure": row.structure,
+            "optimum": {"J": best_run.J, "gains": dict(best_run.gains)},
+            "table1_J": [float(v) for v in J],
+            "gaps": [float(g) for g in gaps],
+            "gap_run5": float(gaps[4]),
+            "gap_best": float(gaps.min()),
+            "gap_median": float(np.median(gaps)),
+        }
+        _same_json(row.to_dict(), replaced)
