@@ -43,6 +43,7 @@ from pathlib import Path
 # standard library's queue module (asyncio needs the real one).
 if sys.path and Path(sys.path[0]).resolve() == Path(__file__).resolve().parent:
     del sys.path[0]
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # testsupport, outside the wheel
 
 import argparse
 import asyncio

@@ -115,7 +115,7 @@ def limits(runs: int, evals: int) -> None:
         for structure in (1, 3):
             problem = {"structure": structure, "limits": {"shaft_torque_peak": 3.0}}
             outcomes = [execute_run(spec(problem, optimizer, evals, runs), i) for i in range(runs)]
-            feasible = [o for o in outcomes if o.metrics["limits"]["feasible"] == 1.0]
+            feasible = [o for o in outcomes if o.metrics.feasible]
             median = statistics.median(o.J for o in feasible) if feasible else float("nan")
             row.append(f"{len(feasible):>8d}/{runs} {median:11.4f}")
         problem = {"structure": 1, "limits": {"shaft_torque_peak": 0.5}}
