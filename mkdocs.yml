@@ -75,6 +75,7 @@ nav:
   - Results:
       - results/index.md
       - Engine throughput: results/engine.md
+      - Vector width A/B: results/vector-width.md
       - The machine: results/machine.md
       - Repeatability of the optimisers: results/repeatability.md
       - The recommended tuner: results/auto-tuner.md

@@ -45,6 +45,14 @@ PAGES: tuple[ResultPage, ...] = (
         "instruction counts, and the limit they imply on this machine.",
     ),
     ResultPage(
+        "vector-width",
+        "Vector width A/B",
+        "vector_width.txt",
+        ".venv/bin/python bench/vector_width.py --batches 8 32 256 4096 --rounds 7",
+        "The engine's 512-bit vector preference against LLVM's 256-bit default on an AVX-512 "
+        "host, kernel only, per CPU-second, at the batch of one population and at larger ones.",
+    ),
+    ResultPage(
         "machine",
         "The machine",
         "machine.txt",
