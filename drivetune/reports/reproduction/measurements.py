@@ -233,8 +233,9 @@ class TunedStudy:
 
     @property
     def best(self) -> RunOutcome:
-        """The lowest-J run (the lowest index among equals)."""
-        return min(self.runs, key=lambda run: (run.J, run.index))
+        """The summary's best run: the lowest J, the lowest index among equals."""
+        index = self.summary.best_run_index
+        return next(run for run in self.runs if run.index == index)
 
     @property
     def evaluation(self) -> GainEvaluation:
