@@ -21,9 +21,7 @@ history and callback behave as for every optimiser:
 3. back to the **same** CMA-ES, which goes on where it stopped for ``global_fraction`` of the
    remaining budget at a time, and a new polish whenever it has found a better point — as long
    as the polishes keep pace: once a polish has lowered J by less per evaluation than the
-   strategy's stretch before it (``polish_pace``), the rest of the budget is the strategy's
-   (measured on the design part: on a noisy landscape at 1000 evaluations, six stalled polishes
-   of 20 evaluations each went to the strategy instead).
+   strategy's stretch before it (``polish_pace``), the rest of the budget is the strategy's.
 
 **Small budgets** (at most ``small_budget_per_dim`` evaluations per decision variable, 100 for
 the drive's four gains) run the same phases with three changes, each chosen by measurement on
