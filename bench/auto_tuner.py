@@ -2,11 +2,13 @@
 
 ``--suite paper`` (the default) holds the problems ``auto`` was first designed on: the paper's
 default on Structures 1, 2 and 3, and five variants. ``--suite design`` and ``--suite held-out``
-are the two parts of the held-out suite (``--suite suite``: both), 18 variants fixed before
-``auto`` was redesigned: every structure, Structure 3 with lag and with transport delay, other
-plants, observer bandwidths, noise on the measured speed, squared errors, other scenarios,
-narrow and wide boxes. ``auto`` was tuned on the design part only; the held-out part was first
-run with ``auto`` once its design was frozen.
+are the first two parts of the held-out suite, 18 variants fixed before ``auto`` was redesigned:
+every structure, Structure 3 with lag and with transport delay, other plants, observer
+bandwidths, noise on the measured speed, squared errors, other scenarios, narrow and wide boxes.
+``auto`` was tuned on the design part only; the held-out part was first run with ``auto`` once
+its design was frozen. ``--suite fresh`` is a third part of 12 variants (the bench's
+imperfections among them), fixed before ``auto``'s later changes, which were chosen on the first
+two parts; ``--suite suite`` runs all three.
 
 For every problem and every optimiser (registered names, or ``tpe``: Optuna's TPE sampler at
 its defaults, a benchmark-only peer), runs ``--runs``
@@ -210,13 +212,85 @@ HELD_OUT: dict[str, tuple[str, dict[str, Any]]] = {
 """The held-out suite's held-out part: fixed with the split before ``auto`` was changed, and
 not run with ``auto`` until its design was frozen (``auto`` is judged on it, never tuned on it)."""
 
+FRESH: dict[str, tuple[str, dict[str, Any]]] = {
+    "s1-friction": (
+        "Structure 1, Coulomb and viscous friction on both masses (c1 0.02, c2 0.01, b1 0.01, "
+        "b2 0.005 p.u.)",
+        {"structure": 1, "plant": {"c1": 0.02, "c2": 0.01, "b1": 0.01, "b2": 0.005}},
+    ),
+    "s3-encoder": (
+        "Structure 3, 36,000-pulse encoder (rated 157 rad/s), one sample of computation delay",
+        {
+            "structure": 3,
+            "scenario": {"encoder_pulses": 36000, "rated_speed": 157.0, "delay_samples": 1},
+        },
+    ),
+    "s2-heavy-stiff": (
+        "Structure 2, heavy stiff drive (T1 0.3 s, T2n 0.8 s, Tc 0.0012 s)",
+        {"structure": 2, "plant": {"T1": 0.3, "T2n": 0.8, "Tc": 0.0012}},
+    ),
+    "s1-observer-underdamped": (
+        "Structure 1, underdamped observer (omega 120 rad/s, xi 0.5)",
+        {"structure": 1, "observer": {"omega": 120.0, "xi": 0.5}},
+    ),
+    "s3-transport-light": (
+        "Structure 3, transport delay, light drive (T1 0.12 s, T2n 0.2 s)",
+        {"structure": 3, "delay": "transport", "plant": {"T1": 0.12, "T2n": 0.2}},
+    ),
+    "s2-noise-long": (
+        "Structure 2, noise sigma 0.005 p.u., 3 s horizon, load at 1.5 s",
+        {"structure": 2, "scenario": {"noise_sigma": 0.005, "horizon": 3.0, "load_time": 1.5}},
+    ),
+    "s1-squared-scenario": (
+        "Structure 1, squared errors, 0.5 p.u. reference step, 0.8 load at 0.4 s, 1 s horizon",
+        {
+            "structure": 1,
+            "error": "squared",
+            "scenario": {"wref": 0.5, "load": 0.8, "load_time": 0.4, "horizon": 1.0},
+        },
+    ),
+    "s3-wide-noise": (
+        "Structure 3, wide box (kp 0-60, ki 0-600, k1 ±1, k7 ±0.02, td 0.001-0.4), noise sigma "
+        "0.005 p.u.",
+        {
+            "structure": 3,
+            "bounds": {**_WIDE, "k7": [-0.02, 0.02], "td": [0.001, 0.4]},
+            "scenario": {"noise_sigma": 0.005},
+        },
+    ),
+    "s2-narrow": (
+        "Structure 2, narrow box (kp 10-25, ki 100-200, k1 ±0.3, k7 ±0.005)",
+        {
+            "structure": 2,
+            "bounds": {"kp": [10, 25], "ki": [100, 200], "k1": [-0.3, 0.3], "k7": [-0.005, 0.005]},
+        },
+    ),
+    "s1-soft-heavy": (
+        "Structure 1, soft shaft, heavy drive (T1 0.25 s, T2n 0.6 s, Tc 0.006 s)",
+        {"structure": 1, "plant": {"T1": 0.25, "T2n": 0.6, "Tc": 0.006}},
+    ),
+    "s3-current-loop": (
+        "Structure 3 (lag), 2 ms current loop, one sample of computation delay",
+        {"structure": 3, "plant": {"Ti": 0.002}, "scenario": {"delay_samples": 1}},
+    ),
+    "s2-inertia-wide": (
+        "Structure 2, robust inertia 5 x T2n instead of 3.6",
+        {"structure": 2, "inertia": [1.0, 5.0]},
+    ),
+}
+"""A third part, held out from every change since: fixed (and committed) in the eighth session
+before ``auto`` was changed again, when the first held-out part had been run by three versions of
+``auto``; it adds the bench's imperfections (friction, encoder, current loop, computation delay)
+and another inertia pair. ``auto`` is judged on it, never tuned on it."""
+
 SUITES: dict[str, dict[str, tuple[str, dict[str, Any]]]] = {
     "paper": PAPER,
     "design": DESIGN,
     "held-out": HELD_OUT,
-    "suite": {**DESIGN, **HELD_OUT},
+    "fresh": FRESH,
+    "suite": {**DESIGN, **HELD_OUT, **FRESH},
 }
-"""``--suite``: the paper's problems, either part of the held-out suite, or both."""
+"""``--suite``: the paper's problems, one part of the held-out suite, or all three."""
 
 REFERENCE = (("cmaes", (0, 1, 2)), ("de", (0, 1)))
 """Long reference runs per problem: optimiser and the seeds of ``default_rng(seed)``."""

@@ -1,0 +1,35 @@
+"""The held-out suite of ``bench/auto_tuner.py``: its parts are disjoint problems that build."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bench.auto_tuner import DESIGN, FRESH, HELD_OUT, SUITES
+from drivetune.engine import Problem
+
+PARTS = {"design": DESIGN, "held-out": HELD_OUT, "fresh": FRESH}
+
+
+def test_the_suite_is_its_three_disjoint_parts() -> None:
+    keys = [key for part in PARTS.values() for key in part]
+    assert len(keys) == len(set(keys))
+    assert SUITES["suite"] == {**DESIGN, **HELD_OUT, **FRESH}
+    assert all(SUITES[name] is part for name, part in PARTS.items())
+
+
+def test_the_fresh_part_holds_at_least_twelve_variants_of_every_structure() -> None:
+    assert len(FRESH) >= 12
+    assert {data["structure"] for _, data in FRESH.values()} == {1, 2, 3}
+
+
+@pytest.mark.parametrize("key", list(SUITES["suite"]))
+def test_every_variant_builds_and_scores_some_gains_below_the_penalty(key: str) -> None:
+    _, data = SUITES["suite"][key]
+    problem = Problem.from_dict(data)
+    box = problem.bounds_array
+    rng = np.random.default_rng(0)
+    candidates = box[:, 0] + (box[:, 1] - box[:, 0]) * rng.random((32, box.shape[0]))
+    scores = problem.batch_objective(candidates)
+    assert np.isfinite(scores).all()
+    assert (scores < problem.penalty).any(), "a box in which every gain is penalised"
