@@ -235,7 +235,7 @@ def _polish(run: RunState, config: Config, plan: _Polish) -> bool:
         steps = np.where(u + h <= 1.0, h, -h)
         points = np.repeat(u[None, :], d + 1, axis=0)
         points[1:][np.arange(d), np.arange(d)] += steps
-        if plan.lazy:
+        if plan.lazy and len(bests) > 1:  # the first request is the start, not a trial
             value = score_or_unwind(run, cmaes.to_box(run, points[:1]))
             if value[0] > bests[-1]:  # a rejected trial: its gradient would not be used
                 record(float(value[0]))

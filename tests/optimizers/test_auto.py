@@ -131,8 +131,9 @@ def _cliff(X: np.ndarray) -> np.ndarray:
 
 
 def _polish_start(batches: list[np.ndarray]) -> int:
-    """Index of the small-budget polish's first request: the first one-candidate batch."""
-    return next(i for i, b in enumerate(batches) if b.shape[0] == 1)
+    """Index of the small-budget polish's first request: the start and its differences."""
+    width = BOX[:, 1] - BOX[:, 0]
+    return next(i for i, b in enumerate(batches) if _is_difference_batch(b, width))
 
 
 def test_small_budgets_polish_after_half_the_budget_of_plain_cmaes() -> None:
@@ -170,6 +171,27 @@ def test_the_small_budget_polish_scores_a_trial_alone_and_skips_rejected_gradien
     assert result.nfev == recorder.nfev == SMALL
 
 
+def test_the_small_budget_polish_computes_its_first_gradient_whatever_the_rounding() -> None:
+    """The polish's start is the best point, not a trial: its gradient is always computed.
+
+    The round trip into the polish's scaled coordinates and back moves the start by an ulp or
+    so, and where J is steep (noise on the measured speed, squared errors) its value there can
+    come out above the best one (seen on the suite's ``s2-squared-noise`` at 100 evaluations).
+    Taken for a rejected trial, the start used to get a zero gradient, so L-BFGS-B stopped at
+    once, "converged", after one evaluation: the first polish was lost. Here a start scored
+    alone comes out a little above its value in the strategy's batch.
+    """
+
+    def rounding(X: np.ndarray) -> np.ndarray:
+        return wall_objective(X) * (1.0 + 1e-12 * (X.shape[0] == 1))  # bits, at this scale
+
+    _, recorder = run(rounding, BOX, SMALL)
+    batches = recorder.batches
+    first = next(i for i, b in enumerate(batches) if b.shape[0] != 8)  # after the strategy's
+    assert _is_difference_batch(batches[first], BOX[:, 1] - BOX[:, 0])
+    assert sum(b.shape[0] == 1 for b in batches[first:]) >= 2  # then the trials, alone
+
+
 def test_the_small_budget_polish_steps_at_the_strategy_scale() -> None:
     """L-BFGS-B's first step is one unit in scaled coordinates: at most the last generation's
     spread per coordinate (unscaled, it would span the box)."""
@@ -183,7 +205,7 @@ def test_the_small_budget_polish_steps_at_the_strategy_scale() -> None:
     batches = recorder.batches
     start = _polish_start(batches)
     spread = ((batches[start - 1] - BOX[:, 0]) / width).std(axis=0)
-    origin, trial = batches[start][0], batches[start + 2][0]  # after the first gradient
+    origin, trial = batches[start][0], batches[start + 1][0]  # after the first gradient
     step = np.abs(trial - origin) / width
     assert step.max() > 0.1 * spread.min()
     assert np.all(step <= spread * (1 + 1e-9))
