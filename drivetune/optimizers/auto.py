@@ -24,20 +24,23 @@ history and callback behave as for every optimiser:
    strategy's stretch before it (``polish_pace``), the rest of the budget is the strategy's.
 
 **Small budgets** (at most ``small_budget_per_dim`` evaluations per decision variable, 100 for
-the drive's four gains) run the same phases with three changes, each chosen by measurement on
-the suite's design part: the first CMA-ES phase takes ``small_global_fraction`` (50 %) of the
-budget, so the polish starts from a point the strategy has chosen among more basins; the polish
-works in coordinates scaled by the spread of the strategy's last generation per coordinate (a
-diagonal preconditioning: L-BFGS-B's first steps are then of the size the strategy was
-sampling, not of the box); and it scores a line search's trial point alone first, computing
-the forward differences only when that point is at least as good as the best so far (a trial
-beyond a stability cliff then costs one evaluation, not ``d + 1``; L-BFGS-B gets the last
-gradient with the rejected value, which its line search only uses to interpolate back).
+the drive's four gains) start differently, chosen by measurement on the suite's first two parts:
+the first ``small_global_fraction`` (50 %) of the budget is Optuna's TPE sampler (its first
+``population`` points independent and uniform, scored as one batch, then one point per
+iteration), which at 100 evaluations spreads over the box where CMA-ES's first generations can
+settle in a poor basin; the polish then starts from the best point, in coordinates scaled by
+the spread of the ``small_spread_points`` best points per coordinate (a diagonal
+preconditioning: L-BFGS-B's steps are then of the size of the good region, not of the box), and
+it scores a line search's trial point alone first, computing the forward differences only when
+that point is at least as good as the best so far (a trial beyond a stability cliff then costs
+one evaluation, not ``d + 1``; L-BFGS-B gets the last gradient with the rejected value, which
+its line search only uses to interpolate back). CMA-ES, started after the TPE phase, takes the
+rest of the budget when the polish ends.
 
-The polish draws nothing from ``run.rng`` and tells the strategy nothing, so the evolution
-strategy's batches inside ``auto`` are plain CMA-ES's, generation for generation, with the
-polish's batches in between. A request whose batch the budget truncates ends the run (the
-driver already holds the best point).
+The polish draws nothing from ``run.rng`` and tells the strategy nothing, so above the small
+budgets the evolution strategy's batches inside ``auto`` are plain CMA-ES's, generation for
+generation, with the polish's batches in between. A request whose batch the budget truncates
+ends the run (the driver already holds the best point).
 """
 
 from __future__ import annotations
@@ -59,8 +62,8 @@ __all__ = ["Config", "search", "CITATION", "DESCRIPTION"]
 
 DESCRIPTION = (
     "Recommended for the best gains: plain IPOP CMA-ES with a safeguarded L-BFGS-B polish of "
-    "its best point, resumed in turns, all in one budget (a later, scaled polish at small "
-    "budgets)"
+    "its best point, resumed in turns, all in one budget (at small budgets: Optuna's TPE "
+    "sampler first, then a scaled polish)"
 )
 CITATION = (
     "Hansen, N.; Ostermeier, A. Completely Derandomized Self-Adaptation in Evolution "
@@ -68,7 +71,9 @@ CITATION = (
     "Auger, A.; Hansen, N. A Restart CMA Evolution Strategy With Increasing Population Size. "
     "IEEE CEC 2005, 1769-1776. "
     "Byrd, R.H.; Lu, P.; Nocedal, J.; Zhu, C. A Limited Memory Algorithm for Bound Constrained "
-    "Optimization. SIAM J. Sci. Comput. 1995, 16(5), 1190-1208."
+    "Optimization. SIAM J. Sci. Comput. 1995, 16(5), 1190-1208. "
+    "Bergstra, J.; Bardenet, R.; Bengio, Y.; Kegl, B. Algorithms for Hyper-Parameter "
+    "Optimization. NeurIPS 2011, 2546-2554 (TPE; Optuna's sampler)."
 )
 
 
@@ -125,8 +130,8 @@ class Config(OptimizerConfig):
     small_budget_per_dim: int = option(
         25,
         "Budgets of at most this many evaluations per decision variable run the small-budget "
-        "mode: small_global_fraction, a polish scaled by the strategy's spread that scores "
-        "line-search trial points alone first (0: never).",
+        "mode: a TPE phase of small_global_fraction, then a polish scaled by the spread of its "
+        "best points that scores line-search trial points alone first (0: never).",
         minimum=0,
     )
     polish_pace: float = option(
@@ -138,9 +143,16 @@ class Config(OptimizerConfig):
     )
     small_global_fraction: float = option(
         0.5,
-        "Share of the budget the first CMA-ES phase spends in the small-budget mode.",
+        "Share of the budget the first phase (Optuna's TPE sampler) spends in the small-budget "
+        "mode.",
         exclusive_minimum=0.0,
         maximum=1.0,
+    )
+    small_spread_points: int = option(
+        10,
+        "In the small-budget mode, the first polish is scaled by the spread of this many of "
+        "the TPE phase's best points.",
+        minimum=2,
     )
 
 
@@ -265,6 +277,44 @@ def _polish(run: RunState, config: Config, plan: _Polish) -> bool:
 _SMALLEST_SCALE = 1e-12
 """Floor of the small-budget polish's scale per coordinate (a collapsed coordinate)."""
 
+_SEED_LIMIT = 2**32
+"""Optuna's samplers take integer seeds in ``[0, 2**32)``."""
+
+
+def _tpe_start(run: RunState, config: Config, evaluations: int) -> np.ndarray | None:
+    """The small-budget mode's first phase: Optuna's TPE sampler over the normalised box.
+
+    The sampler (seeded from ``run.rng``) starts with ``population`` independent uniform
+    points, asked together and scored as the run's first batch (its ``n_startup_trials``), and
+    then asks one point per iteration, ``evaluations`` in all (at least the first batch).
+    Returns the standard deviation per coordinate of the ``small_spread_points`` best of them
+    (the first polish's scale), or None when the run is over.
+    """
+    import optuna  # here: only the small-budget mode needs it
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)  # no line per trial in the service log
+    sampler = optuna.samplers.TPESampler(
+        n_startup_trials=config.population, seed=int(run.rng.integers(_SEED_LIMIT))
+    )
+    study = optuna.create_study(sampler=sampler)
+    evaluations = min(max(evaluations, config.population), run.remaining)
+    points = np.empty((evaluations, run.dim))
+    values = np.empty(evaluations)
+    done = 0
+    while done < evaluations:
+        size = config.population if done == 0 else 1
+        trials = [study.ask() for _ in range(size)]
+        for i, trial in enumerate(trials, start=done):
+            points[i] = [trial.suggest_float(f"u{j}", 0.0, 1.0) for j in range(run.dim)]
+        values[done : done + size] = run.evaluate(cmaes.to_box(run, points[done : done + size]))
+        if not run.end_iteration():
+            return None
+        for i, trial in enumerate(trials, start=done):
+            study.tell(trial, float(values[i]))
+        done += size
+    best = points[np.argsort(values, kind="stable")[: config.small_spread_points]]
+    return np.asarray(best.std(axis=0))
+
 
 def search(run: RunState, config: Config) -> None:
     """CMA-ES, then L-BFGS-B from its best point; back to the same CMA-ES when it converges.
@@ -275,10 +325,16 @@ def search(run: RunState, config: Config) -> None:
     forward differences mislead L-BFGS-B), the rest of the budget is the strategy's.
     """
     small = run.budget.max_evals <= config.small_budget_per_dim * run.dim
-    first = config.small_global_fraction if small else config.global_fraction
-    evolution = _Evolution(run, config)
-    if not evolution.advance(run.nfev + int(first * run.remaining)):
-        return
+    if small:
+        spread = _tpe_start(run, config, int(config.small_global_fraction * run.remaining))
+        if spread is None:
+            return
+        evolution = _Evolution(run, config)
+        evolution.spread = spread
+    else:
+        evolution = _Evolution(run, config)
+        if not evolution.advance(run.nfev + int(config.global_fraction * run.remaining)):
+            return
     polished = np.inf
     stretch_rate: float | None = None  # J lowered per evaluation by the last stretch
     keeps_pace = True

@@ -136,15 +136,35 @@ def _polish_start(batches: list[np.ndarray]) -> int:
     return next(i for i, b in enumerate(batches) if _is_difference_batch(b, width))
 
 
-def test_small_budgets_polish_after_half_the_budget_of_plain_cmaes() -> None:
+def _tpe_points(batches: list[np.ndarray]) -> np.ndarray:
+    """The small-budget mode's first phase as Optuna's TPE sampler asks it, scored by
+    ``wall_objective``: its startup points together (one population, 8), then one at a time,
+    as many as ``batches`` holds; normalised to the box."""
+    import optuna
+
+    seed = int(np.random.default_rng(2).integers(2**32))  # the run's first draw
+    study = optuna.create_study(sampler=optuna.samplers.TPESampler(n_startup_trials=8, seed=seed))
+    points = []
+    for batch in batches:
+        trials = [study.ask() for _ in range(batch.shape[0])]
+        units = [[t.suggest_float(f"u{j}", 0.0, 1.0) for j in range(BOX.shape[0])] for t in trials]
+        points += units
+        for trial, value in zip(trials, wall_objective(batch), strict=True):
+            study.tell(trial, float(value))
+    return np.array(points)
+
+
+def test_small_budgets_start_with_half_the_budget_of_optunas_tpe_sampler() -> None:
+    """The first phase: the points a user's own TPE study with the run's seed asks."""
     _, auto = run(wall_objective, BOX, SMALL)
-    plain = Recorder(wall_objective, BOX)
-    minimize("cmaes", plain, BOX, budget=Budget(SMALL), rng=np.random.default_rng(2))
-    first_polish = _polish_start(auto.batches)
-    for ours, theirs in zip(auto.batches[:first_polish], plain.batches, strict=False):
-        np.testing.assert_array_equal(ours, theirs)
-    spent = sum(b.shape[0] for b in auto.batches[:first_polish])
-    assert 0.5 * SMALL - 8 < spent <= 0.5 * SMALL  # small_global_fraction of the budget
+    first = _polish_start(auto.batches)
+    tpe = auto.batches[:first]
+    assert sum(b.shape[0] for b in tpe) == int(0.5 * SMALL)  # small_global_fraction
+    assert [b.shape[0] for b in tpe] == [8] + [1] * (len(tpe) - 1)
+    width = BOX[:, 1] - BOX[:, 0]
+    np.testing.assert_allclose(
+        np.concatenate(tpe), BOX[:, 0] + width * _tpe_points(tpe), rtol=1e-15
+    )
     _, larger = run(wall_objective, BOX, SMALL + 1)  # 26 per variable: the ordinary phases
     assert all(b.shape[0] != 1 for b in larger.batches)
 
@@ -154,7 +174,7 @@ def test_the_small_budget_polish_scores_a_trial_alone_and_skips_rejected_gradien
     width = BOX[:, 1] - BOX[:, 0]
     batches = recorder.batches
     start = _polish_start(batches)
-    gradients = rejected = 0
+    gradients, rejected = 1, 0  # the start's gradient, computed with its value (one batch)
     for i in range(start, len(batches) - 1):
         point, following = batches[i], batches[i + 1]
         if point.shape[0] != 1:
@@ -187,14 +207,16 @@ def test_the_small_budget_polish_computes_its_first_gradient_whatever_the_roundi
 
     _, recorder = run(rounding, BOX, SMALL)
     batches = recorder.batches
-    first = next(i for i, b in enumerate(batches) if b.shape[0] != 8)  # after the strategy's
-    assert _is_difference_batch(batches[first], BOX[:, 1] - BOX[:, 0])
+    spent = np.cumsum([0] + [b.shape[0] for b in batches])
+    first = int(np.flatnonzero(spent == SMALL // 2)[0])  # the batch after the TPE phase
+    assert _is_difference_batch(batches[first], BOX[:, 1] - BOX[:, 0])  # after the TPE phase
     assert sum(b.shape[0] == 1 for b in batches[first:]) >= 2  # then the trials, alone
 
 
-def test_the_small_budget_polish_steps_at_the_strategy_scale() -> None:
-    """L-BFGS-B's first step is one unit in scaled coordinates: at most the last generation's
-    spread per coordinate (unscaled, it would span the box)."""
+def test_the_small_budget_polish_steps_at_the_scale_of_the_tpe_phases_best_points() -> None:
+    """L-BFGS-B works in coordinates scaled by the spread of the TPE phase's 10 best points:
+    its first step (from a box-bounded start, the Cauchy point: minus the gradient in its
+    coordinates) is the normalised gradient times the spread squared, per coordinate."""
     width = BOX[:, 1] - BOX[:, 0]
     centre = BOX[:, 0] + np.array([0.3, 0.6, 0.7]) * width
 
@@ -204,11 +226,14 @@ def test_the_small_budget_polish_steps_at_the_strategy_scale() -> None:
     _, recorder = run(bowl, BOX, SMALL)
     batches = recorder.batches
     start = _polish_start(batches)
-    spread = ((batches[start - 1] - BOX[:, 0]) / width).std(axis=0)
-    origin, trial = batches[start][0], batches[start + 1][0]  # after the first gradient
-    step = np.abs(trial - origin) / width
-    assert step.max() > 0.1 * spread.min()
-    assert np.all(step <= spread * (1 + 1e-9))
+    tpe = np.concatenate(batches[:start])
+    best = np.argsort(bowl(tpe), kind="stable")[:10]  # small_spread_points
+    spread = ((tpe[best] - BOX[:, 0]) / width).std(axis=0)
+    origin = (batches[start][0] - BOX[:, 0]) / width
+    differences = (batches[start][1:] - batches[start][0]) / width
+    gradient = (bowl(batches[start][1:]) - bowl(batches[start][:1])) / np.diag(differences)
+    trial = (batches[start + 1][0] - BOX[:, 0]) / width
+    np.testing.assert_allclose(trial - origin, -(spread**2) * gradient, rtol=1e-4)
 
 
 @pytest.mark.slow
