@@ -30,9 +30,9 @@ Runs are spread over ``--jobs`` worker processes; results do not depend on it.
 
 Examples
 --------
-    .venv/bin/python bench/auto_tuner.py | tee bench/results/auto_tuner.txt
-    .venv/bin/python bench/auto_tuner.py --suite design --optimizers auto,cmaes,tpe,de \
-        --jobs 1 --reference-budget 5000 --tpe-runs 12 0 | tee bench/results/auto_suite_design.txt
+    .venv/bin/python bench/auto_tuner.py --jobs 2 | tee bench/results/auto_tuner.txt
+    .venv/bin/python bench/auto_tuner.py --suite fresh --optimizers auto,cmaes,tpe,de \
+        --jobs 2 --reference-budget 5000 --tpe-runs 12 0 | tee bench/results/auto_suite_fresh.txt
     .venv/bin/python bench/auto_tuner.py --suite design --budgets 100 --optimizers auto,cmaes \
         --runs 36 --seed 1 --reference-budget 5000 --config auto:small_budget_per_dim=0
     .venv/bin/python bench/auto_tuner.py --problems s1,s3 --budgets 300 --runs 12

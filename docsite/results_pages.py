@@ -75,7 +75,7 @@ PAGES: tuple[ResultPage, ...] = (
         "auto-tuner",
         "The recommended tuner",
         "auto_tuner.txt",
-        ".venv/bin/python bench/auto_tuner.py",
+        ".venv/bin/python bench/auto_tuner.py --jobs 2",
         "`auto` against plain CMA-ES at budgets 100, 300 and 1000 on the paper's problems and "
         "variants: worst gap and runs within 0.1 % and 0.01 % of the best known J.",
     ),
