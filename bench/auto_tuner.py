@@ -13,9 +13,9 @@ two parts; ``--suite suite`` runs all three.
 For every problem and every optimiser (registered names, or ``tpe``: Optuna's TPE sampler at
 its defaults, a benchmark-only peer), runs ``--runs``
 independent seeded runs at each budget (a separate run per budget: ``auto`` plans its phases
-from the budget) and prints the worst and median gap ``J / J_best − 1`` and how many runs lie
-within 0.1 % and 0.01 % of ``J_best``. Run seeds are ``SeedSequence(--seed).spawn(--runs)``,
-the seeds ``drivetune tune --seed`` gives its runs.
+from the budget) and prints the worst and median gap ``J / J_best − 1``, how many runs lie
+within 0.1 % and 0.01 % of ``J_best`` and how many beyond 5 % (far off). Run seeds are
+``SeedSequence(--seed).spawn(--runs)``, the seeds ``drivetune tune --seed`` gives its runs.
 
 ``J_best`` is the best J known for the problem: the lowest of a set of long reference runs
 (``cmaes`` and ``de`` at ``--reference-budget`` evaluations, several seeds) and of every run of
@@ -394,7 +394,8 @@ def problem_runs(
 
 
 def gap_row(values: np.ndarray, best: float) -> list[str]:
-    """Worst and median gap (%), and the counts within 0.1 % and 0.01 % of ``best``."""
+    """Worst and median gap (%), the counts within 0.1 % and 0.01 % of ``best``, and the count
+    of far-off runs (more than :data:`SMALL_BUDGET_GAP` off)."""
     gaps = values / best - 1.0
     n = values.size
     return [
@@ -402,6 +403,7 @@ def gap_row(values: np.ndarray, best: float) -> list[str]:
         f"{100 * np.median(gaps):.5f} %",
         f"{int((gaps <= 1e-3).sum())}/{n}",
         f"{int((gaps <= 1e-4).sum())}/{n}",
+        f"{int((gaps > SMALL_BUDGET_GAP).sum())}/{n}",
     ]
 
 
@@ -502,8 +504,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                 + ", ".join(f"{n} seed {s}: {j:.10f}" for n, s, j in references)
             )
             print(f"best known J: {best:.10f}\n")
-            print("| optimiser | budget | worst gap | median gap | within 0.1 % | within 0.01 % |")
-            print("|---|---|---|---|---|---|")
+            print(
+                "| optimiser | budget | worst gap | median gap | within 0.1 % | within 0.01 % "
+                "| beyond 5 % |"
+            )
+            print("|---|---|---|---|---|---|---|")
             for (name, budget), v in values.items():
                 print(f"| {name} | {budget} | " + " | ".join(gap_row(v, best)) + " |")
             if judged:
