@@ -277,9 +277,6 @@ def _polish(run: RunState, config: Config, plan: _Polish) -> bool:
 _SMALLEST_SCALE = 1e-12
 """Floor of the small-budget polish's scale per coordinate (a collapsed coordinate)."""
 
-_SEED_LIMIT = 2**32
-"""Optuna's samplers take integer seeds in ``[0, 2**32)``."""
-
 
 def _tpe_start(run: RunState, config: Config, evaluations: int) -> np.ndarray | None:
     """The small-budget mode's first phase: Optuna's TPE sampler over the normalised box.
@@ -294,7 +291,7 @@ def _tpe_start(run: RunState, config: Config, evaluations: int) -> np.ndarray | 
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)  # no line per trial in the service log
     sampler = optuna.samplers.TPESampler(
-        n_startup_trials=config.population, seed=int(run.rng.integers(_SEED_LIMIT))
+        n_startup_trials=config.population, seed=run.library_seed()
     )
     study = optuna.create_study(sampler=sampler)
     evaluations = min(max(evaluations, config.population), run.remaining)

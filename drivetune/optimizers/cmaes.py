@@ -50,9 +50,6 @@ CITATION = (
     "arXiv:2402.01373, 2024."
 )
 
-_SEED_LIMIT = 2**32
-"""``numpy.random.RandomState`` takes integer seeds in ``[0, 2**32)``."""
-
 
 @dataclasses.dataclass(frozen=True)
 class Config(OptimizerConfig):
@@ -104,7 +101,7 @@ def new_strategy(run: RunState, *, population: int, sigma0: float, mean_region: 
     from cmaes import CMA  # here: the package loads scipy.optimize (the API starts without it)
 
     mean = draw_mean(run, mean_region)
-    seed = int(run.rng.integers(_SEED_LIMIT))
+    seed = run.library_seed()
     return CMA(
         mean=mean,
         sigma=sigma0,

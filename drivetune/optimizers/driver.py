@@ -259,6 +259,10 @@ def _seed_of(rng: np.random.Generator) -> int | None:
     return None
 
 
+_LIBRARY_SEED_LIMIT = 2**32
+"""``numpy.random.RandomState`` takes integer seeds in ``[0, 2**32)``."""
+
+
 class RunState:
     """State of one optimisation run: budget, evaluations, best so far, history, callback.
 
@@ -345,6 +349,14 @@ class RunState:
         """
         after_init = self.budget.max_evals - self.config.initial_evaluations
         return max(-(-after_init // per_iteration), 1)
+
+    def library_seed(self) -> int:
+        """A seed for a library's own generator (``cmaes``, pymoo, Optuna), drawn from ``rng``.
+
+        In ``[0, 2**32)``, the seeds ``numpy.random.RandomState`` (which those libraries use)
+        takes.
+        """
+        return int(self.rng.integers(_LIBRARY_SEED_LIMIT))
 
     def uniform(self, n: int) -> np.ndarray:
         """``n`` points drawn uniformly in the box from ``rng``, shape ``(n, d)``."""

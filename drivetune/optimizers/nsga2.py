@@ -39,8 +39,6 @@ CITATION = (
 MULTI_OBJECTIVE = True
 """This optimiser needs a problem with several objectives (and only runs such problems)."""
 
-_SEED_LIMIT = 2**32
-
 
 @dataclasses.dataclass(frozen=True)
 class Config(OptimizerConfig):
@@ -90,7 +88,7 @@ def search(run: RunState, config: Config) -> None:
         crossover=SBX(eta=config.crossover_eta, prob=config.crossover_probability),
         mutation=PM(eta=config.mutation_eta),
     )
-    seed = int(run.rng.integers(_SEED_LIMIT))
+    seed = run.library_seed()
     problem = _problem(run, 2)  # n_obj is known after the first batch; set then
     algorithm.setup(
         problem, termination=NoTermination(), seed=seed, verbose=False
