@@ -128,6 +128,18 @@ def token_digest(token: str) -> str:
     return hashlib.sha256(token.encode("utf-8")).hexdigest()
 
 
+def new_bench_token() -> str:
+    """A fresh bench token: 32 random bytes, URL-safe, never starting with "-".
+
+    ``secrets.token_urlsafe`` begins with "-" once in 64 tokens, and a command line then reads
+    ``--token -x…`` as an option without its value; such a draw is simply drawn again.
+    """
+    while True:
+        token = secrets.token_urlsafe(32)
+        if not token.startswith("-"):
+            return token
+
+
 def create_bench_study(
     session: Session,
     request: BenchStudyRequest,
@@ -140,7 +152,7 @@ def create_bench_study(
 
     The token is returned once and stored only as its digest.
     """
-    token = secrets.token_urlsafe(32)
+    token = new_bench_token()
     study = BenchStudy(
         problem=request.problem.to_dict(),
         experiment=request.experiment,

@@ -147,6 +147,16 @@ def test_the_token_is_stored_hashed_and_only_its_own_opens_the_study(
         other.engine.dispose()
 
 
+def test_no_token_starts_with_a_dash_a_command_line_would_take_for_an_option(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """``drivetune testbench --token T`` failed when T began with "-" (argparse: "expected one
+    argument"), one token in 64 of ``secrets.token_urlsafe``; CI met it twice in one run."""
+    draws = iter(["-starts-with-a-dash", "_fine", "also-fine"])
+    monkeypatch.setattr(bench.secrets, "token_urlsafe", lambda nbytes: next(draws))
+    assert bench.new_bench_token() == "_fine"
+
+
 def test_the_same_client_gets_the_same_trial_and_another_client_waits(study: Bench) -> None:
     first = study.suggest("bench-a")
     assert first.trial is not None and first.trial.kind == "identification"
