@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import asyncio
 import socket
+import threading
 import time
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
@@ -137,13 +138,30 @@ def serve(tmp_path: Path) -> Iterator[ServeProcess]:
 
 @pytest.mark.slow
 def test_a_real_serve_sheds_a_burst_and_recovers(serve: ServeProcess) -> None:
-    def read(_: int) -> tuple[int, str | None, float]:
-        started = time.monotonic()
-        response = httpx.get(f"{serve.url}{API}/studies?limit=200", timeout=30)
-        return response.status_code, response.headers.get("retry-after"), time.monotonic() - started
+    """12 clients, connected beforehand, send 5 reads each at the same instant.
 
-    with ThreadPoolExecutor(12) as pool:
-        answers = list(pool.map(read, range(60)))
+    Each client is made (and its connection opened) before a barrier. With a new httpx client
+    per request, building it (its SSL context: 0.07 s of CPU alone, more with 12 threads under
+    the GIL on a loaded machine) spaced the reads out, each was answered in milliseconds, and
+    once in CI nothing was shed (every read 200, 0.2-0.3 s each, client time included).
+    """
+    clients = 12
+    start = threading.Barrier(clients)
+
+    def reads(_: int) -> list[tuple[int, str | None, float]]:
+        with httpx.Client(base_url=serve.url or "", timeout=30) as client:
+            client.get("/healthz")  # connected; /healthz is never shed
+            start.wait(timeout=30)
+            answers = []
+            for _ in range(5):
+                started = time.monotonic()
+                response = client.get(f"{API}/studies?limit=200")
+                retry = response.headers.get("retry-after")
+                answers.append((response.status_code, retry, time.monotonic() - started))
+            return answers
+
+    with ThreadPoolExecutor(clients) as pool:
+        answers = [answer for batch in pool.map(reads, range(clients)) for answer in batch]
     statuses = {status for status, _, _ in answers}
     assert statuses <= {200, 503} and 503 in statuses, answers
     assert all(retry == "1" for status, retry, _ in answers if status == 503)
