@@ -209,7 +209,7 @@ def test_the_small_budget_polish_computes_its_first_gradient_whatever_the_roundi
     batches = recorder.batches
     spent = np.cumsum([0] + [b.shape[0] for b in batches])
     first = int(np.flatnonzero(spent == SMALL // 2)[0])  # the batch after the TPE phase
-    assert _is_difference_batch(batches[first], BOX[:, 1] - BOX[:, 0])  # after the TPE phase
+    assert _is_difference_batch(batches[first], BOX[:, 1] - BOX[:, 0])
     assert sum(b.shape[0] == 1 for b in batches[first:]) >= 2  # then the trials, alone
 
 
