@@ -37,6 +37,16 @@ one evaluation, not ``d + 1``; L-BFGS-B gets the last gradient with the rejected
 its line search only uses to interpolate back). CMA-ES, started after the TPE phase, takes the
 rest of the budget when the polish ends.
 
+**A smoothness check** guards every run's first polish: after its first gradient, two more
+points, ``smoothness_step`` (of the box width) and twice that down the gradient, are scored in
+one batch; where their secant slopes do not fit the slope the forward differences predict
+(:func:`_smooth_along`: a mismatch above ``smoothness_limit``, relative), or the differences saw
+no change at all, J is not smooth at the scale of ``step`` (a quantised measurement such as an
+encoder's, a staircase) and no polish runs in this run: the rest of the budget is the evolution
+strategy's. Measured at CMA-ES's best points after 30, 90 and 300 evaluations (4 seeds) on 15
+of the suite's problems, the mismatch was at most 0.18 wherever J is smooth and 0.94-1.02 with
+a 36,000-pulse encoder.
+
 The polish draws nothing from ``run.rng`` and tells the strategy nothing, so above the small
 budgets the evolution strategy's batches inside ``auto`` are plain CMA-ES's, generation for
 generation, with the polish's batches in between. A request whose batch the budget truncates
@@ -46,7 +56,7 @@ ends the run (the driver already holds the best point).
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
@@ -127,6 +137,19 @@ class Config(OptimizerConfig):
         exclusive_minimum=0.0,
         maximum=0.1,
     )
+    smoothness_step: float = option(
+        1e-4,
+        "Step of the first polish's smoothness check down its first gradient, as a fraction of "
+        "the box width (0: no check).",
+        minimum=0.0,
+        maximum=0.1,
+    )
+    smoothness_limit: float = option(
+        0.5,
+        "The check finds J not smooth, and no polish runs again, when the slope it measures "
+        "differs from the forward differences' prediction by more than this (relative).",
+        exclusive_minimum=0.0,
+    )
     small_budget_per_dim: int = option(
         25,
         "Budgets of at most this many evaluations per decision variable run the small-budget "
@@ -206,25 +229,67 @@ class _Evolution:
 
 @dataclasses.dataclass(frozen=True)
 class _Polish:
-    """How one polish runs: its coordinates' scale and whether it scores trial points alone."""
+    """How one polish runs: its coordinates' scale, whether it scores trial points alone and
+    whether it checks that J is smooth (the run's first polish)."""
 
     scale: np.ndarray
     lazy: bool
+    check: bool
 
 
 class _Stalled(Exception):  # not an error: the polish gives the budget back
     """Raised from inside L-BFGS-B when its last requests have not improved its best point."""
 
 
-def _polish(run: RunState, config: Config, plan: _Polish) -> bool:
-    """L-BFGS-B from the best point so far; False when the run is over.
+class _NotSmooth(Exception):  # not an error: no polish runs again
+    """Raised from inside L-BFGS-B when the smoothness check finds J not smooth at its step."""
+
+
+Outcome = Literal["over", "ended", "not smooth"]
+"""How a polish ended: the run is over, it gave the budget back, or J is not smooth."""
+
+
+def _smooth_along(
+    run: RunState, config: Config, u: np.ndarray, value: float, gradient: np.ndarray
+) -> bool:
+    """The smoothness check: do the slopes down ``gradient`` fit the differences' prediction?
+
+    ``u`` is the normalised point, ``value`` its J and ``gradient`` the forward differences'
+    (normalised coordinates). Scores one batch of two points, ``t`` = ``smoothness_step`` and
+    twice that down the gradient (coordinates at a wall it points out of held), and compares
+    the secant slopes ``s(t)`` with the predicted slope ``g``: where J is smooth,
+    ``s(2t) − 2 s(t) + g`` is of third order in ``t`` (the curvature cancels), so the check
+    passes near a minimum too, where the slope is small and the curvature is not.
+    """
+    h = 2.0 * config.smoothness_step
+    direction = -gradient
+    held = ((u >= 1.0 - h) & (direction > 0.0)) | ((u <= h) & (direction < 0.0))
+    direction[held] = 0.0
+    norm = float(np.linalg.norm(direction))
+    if not gradient.any():
+        return False  # the differences saw no change at all: a plateau or a staircase
+    if norm == 0.0:
+        return True  # the gradient points out of the box at a corner: nothing to check
+    direction /= norm
+    t = config.smoothness_step
+    points = u + np.array([[t], [2.0 * t]]) * direction
+    values = score_or_unwind(run, cmaes.to_box(run, points))
+    secant = (values - value) / np.array([t, 2.0 * t])
+    predicted = float(gradient @ direction)
+    mismatch = abs(secant[1] - 2.0 * secant[0] + predicted)
+    return bool(mismatch <= config.smoothness_limit * max(abs(predicted), *np.abs(secant)))
+
+
+def _polish(run: RunState, config: Config, plan: _Polish) -> Outcome:
+    """L-BFGS-B from the best point so far, ended as :data:`Outcome` says.
 
     L-BFGS-B works in ``v``, the normalised point being ``u = plan.scale * v`` (with a scale
     of ones, exactly the normalised box: the polish of larger budgets is unscaled). The
     polish ends, giving the rest of the budget back to the evolution strategy, when it has
     converged, when its line search fails, or when its last ``polish_patience`` requests have
     not lowered its best value (a line search circling on a noisy or staircase landscape,
-    where forward differences mislead it).
+    where forward differences mislead it). With ``plan.check``, its first request is followed by
+    the smoothness check (:func:`_smooth_along`).
     """
     from scipy.optimize import minimize as scipy_minimize  # here: the API starts without it
 
@@ -256,6 +321,9 @@ def _polish(run: RunState, config: Config, plan: _Polish) -> bool:
         else:
             f = score_or_unwind(run, cmaes.to_box(run, points))
         record(float(f.min()))
+        if plan.check and len(bests) == 2:  # the first request
+            if not _smooth_along(run, config, u, float(f[0]), (f[1:] - f[0]) / steps):
+                raise _NotSmooth
         gradient = scale * (f[1:] - f[0]) / steps
         return float(f[0]), gradient
 
@@ -270,8 +338,10 @@ def _polish(run: RunState, config: Config, plan: _Polish) -> bool:
             options={"maxiter": 10**6, "maxfun": 10**6, "ftol": config.polish_ftol, "gtol": 0.0},
         )
     except _Stalled:
-        return True
-    return finished
+        return "ended"
+    except _NotSmooth:
+        return "not smooth"
+    return "ended" if finished else "over"
 
 
 _SMALLEST_SCALE = 1e-12
@@ -319,7 +389,8 @@ def search(run: RunState, config: Config) -> None:
     The polish runs again after every stretch of the evolution strategy that found a better
     point, as long as it keeps pace: once a polish has lowered J by less per evaluation than
     ``polish_pace`` times the stretch before it did (a rugged or staircase landscape, where
-    forward differences mislead L-BFGS-B), the rest of the budget is the strategy's.
+    forward differences mislead L-BFGS-B), the rest of the budget is the strategy's; so it is
+    when the first polish's smoothness check finds J not smooth at the polish's step.
     """
     small = run.budget.max_evals <= config.small_budget_per_dim * run.dim
     if small:
@@ -334,19 +405,24 @@ def search(run: RunState, config: Config) -> None:
             return
     polished = np.inf
     stretch_rate: float | None = None  # J lowered per evaluation by the last stretch
-    keeps_pace = True
+    polish_again = True
+    check = config.smoothness_step > 0.0
     while True:
-        if keeps_pace and run.best_f < polished and run.remaining >= run.dim + 1:
-            plan = _Polish(np.ones(run.dim), lazy=False)
+        if polish_again and run.best_f < polished and run.remaining >= run.dim + 1:
+            plan = _Polish(np.ones(run.dim), lazy=False, check=check)
             if small:
-                plan = _Polish(np.maximum(evolution.spread, _SMALLEST_SCALE), lazy=True)
+                scale = np.maximum(evolution.spread, _SMALLEST_SCALE)
+                plan = _Polish(scale, lazy=True, check=check)
             started, before = run.nfev, run.best_f
-            if not _polish(run, config, plan):
+            outcome = _polish(run, config, plan)
+            if outcome == "over":
                 return
+            check = False
+            polish_again = outcome != "not smooth"
             polished = run.best_f
-            if stretch_rate is not None:
+            if polish_again and stretch_rate is not None:
                 rate = (before - polished) / max(run.nfev - started, 1)
-                keeps_pace = rate >= config.polish_pace * stretch_rate
+                polish_again = rate >= config.polish_pace * stretch_rate
         stretch = max(int(config.global_fraction * run.remaining), 1)
         started, before = run.nfev, run.best_f
         if not evolution.advance(run.nfev + stretch):

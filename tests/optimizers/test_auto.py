@@ -74,6 +74,8 @@ def test_a_converged_polish_resumes_the_same_evolution_strategy() -> None:
     width = box[:, 1] - box[:, 0]
     polishing = [_is_difference_batch(b, width) for b in recorder.batches]
     first_polish = polishing.index(True)
+    assert recorder.batches[first_polish + 1].shape == (2, 2)  # the smoothness check's points
+    polishing[first_polish + 1] = True
     assert polishing.index(False, first_polish) < len(polishing) - 1  # the strategy resumes
     evolution = [b for b, p in zip(recorder.batches, polishing, strict=True) if not p]
     plain = Recorder(bowl, box)
@@ -103,8 +105,8 @@ def _polish_episodes(batches: list[np.ndarray]) -> list[int]:
 def test_a_polish_that_loses_pace_to_the_strategy_is_not_run_again() -> None:
     """On a rugged landscape every polish stalls; once one has lowered J more slowly per
     evaluation than the strategy's stretch before it, the rest of the budget is the strategy's."""
-    result, paced = run(_rugged, BOX, 1500, seed=0)
-    _, unpaced = run(_rugged, BOX, 1500, seed=0, polish_pace=0.0)
+    result, paced = run(_rugged, BOX, 1500, seed=0, smoothness_step=0.0)
+    _, unpaced = run(_rugged, BOX, 1500, seed=0, polish_pace=0.0, smoothness_step=0.0)
     episodes = _polish_episodes(paced.batches)
     assert len(episodes) == 2  # the first polish, and the one that lost pace
     assert len(_polish_episodes(unpaced.batches)) >= 5  # without the rule: after every stretch
@@ -116,6 +118,39 @@ def test_a_polish_that_loses_pace_to_the_strategy_is_not_run_again() -> None:
     )
     assert len(paced.batches) - last_polish_end > 20  # generations of the strategy to the end
     assert result.nfev == paced.nfev == 1500
+
+
+def test_the_smoothness_check_ends_all_polishing_where_differences_see_only_a_ripple() -> None:
+    """The first polish's first request, then two points down its gradient (the check): the
+    ripple's slopes do not fit, so no polish runs again and the strategy keeps the budget."""
+    result, recorder = run(_rugged, BOX, 1500, seed=0)
+    width = BOX[:, 1] - BOX[:, 0]
+    episodes = _polish_episodes(recorder.batches)
+    assert len(episodes) == 1
+    first = episodes[0]
+    assert not _is_difference_batch(recorder.batches[first + 1], width)
+    check = (recorder.batches[first + 1] - recorder.batches[first][0]) / width
+    assert check.shape == (2, 3)
+    np.testing.assert_allclose(np.linalg.norm(check, axis=1), [1e-4, 2e-4], rtol=1e-6)
+    np.testing.assert_allclose(check[1], 2.0 * check[0], rtol=1e-9)  # one direction
+    assert all(b.shape[0] == 8 for b in recorder.batches[first + 2 : -1])  # CMA-ES's λ
+    assert result.nfev == 1500
+
+
+@pytest.mark.parametrize("encoder_pulses", [0, 36000])
+def test_the_smoothness_check_finds_a_quantised_speed_measurement(encoder_pulses: int) -> None:
+    """Structure 3 with a 36,000-pulse encoder: the polish's forward differences see the
+    quantisation steps, and the check hands the budget to the strategy after one request;
+    without the encoder the same run polishes."""
+    scenario = {"rated_speed": 157.0, "delay_samples": 1}
+    if encoder_pulses:
+        scenario["encoder_pulses"] = encoder_pulses
+    problem = Problem.from_dict({"structure": 3, "scenario": scenario})
+    box = problem.bounds_array
+    _, recorder = run(problem.batch_objective, box, 300)
+    width = box[:, 1] - box[:, 0]
+    requests = sum(_is_difference_batch(b, width) for b in recorder.batches)
+    assert requests == 1 if encoder_pulses else requests >= 5
 
 
 @pytest.mark.parametrize("config", [{"global_fraction": 1.0}, {"step": 0.05}])
@@ -232,7 +267,8 @@ def test_the_small_budget_polish_steps_at_the_scale_of_the_tpe_phases_best_point
     origin = (batches[start][0] - BOX[:, 0]) / width
     differences = (batches[start][1:] - batches[start][0]) / width
     gradient = (bowl(batches[start][1:]) - bowl(batches[start][:1])) / np.diag(differences)
-    trial = (batches[start + 1][0] - BOX[:, 0]) / width
+    assert batches[start + 1].shape[0] == 2  # the smoothness check
+    trial = (batches[start + 2][0] - BOX[:, 0]) / width
     np.testing.assert_allclose(trial - origin, -(spread**2) * gradient, rtol=1e-4)
 
 
