@@ -40,7 +40,7 @@ rest of the budget when the polish ends.
 **A smoothness check** guards every run's first polish: after its first gradient, two more
 points, ``smoothness_step`` (of the box width) and twice that down the gradient, are scored in
 one batch; where their secant slopes do not fit the slope the forward differences predict
-(:func:`_smooth_along`: a mismatch above ``smoothness_limit``, relative), or the differences saw
+(:func:`smoothness_mismatch` above ``smoothness_limit``), or the differences saw
 no change at all, J is not smooth at the scale of ``step`` (a quantised measurement such as an
 encoder's, a staircase) and no polish runs in this run: the rest of the budget is the evolution
 strategy's. Measured at CMA-ES's best points after 30, 90 and 300 evaluations (4 seeds) on 15
@@ -66,9 +66,11 @@ from drivetune.optimizers.driver import RunState
 from drivetune.optimizers.unwind import call_library, score_or_unwind
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
     from cmaes import CMA
 
-__all__ = ["Config", "search", "CITATION", "DESCRIPTION"]
+__all__ = ["Config", "search", "smoothness_mismatch", "CITATION", "DESCRIPTION"]
 
 DESCRIPTION = (
     "Recommended for the best gains: plain IPOP CMA-ES with a safeguarded L-BFGS-B polish of "
@@ -249,35 +251,52 @@ Outcome = Literal["over", "ended", "not smooth"]
 """How a polish ended: the run is over, it gave the budget back, or J is not smooth."""
 
 
+def smoothness_mismatch(
+    score: Callable[[np.ndarray], np.ndarray],
+    u: np.ndarray,
+    value: float,
+    gradient: np.ndarray,
+    step: float,
+) -> float:
+    """How far the slopes down ``gradient`` are from the forward differences' prediction.
+
+    ``score`` maps normalised points ``(n, d)`` to J, ``u`` is the normalised point, ``value``
+    its J and ``gradient`` the forward differences' (normalised coordinates). Scores one batch
+    of two points, ``t`` = ``step`` and twice that down the gradient (coordinates at a wall it
+    points out of held), and returns ``|s(2t) − 2 s(t) + g| / max(|g|, |s(t)|, |s(2t)|)`` for
+    the secant slopes ``s`` and the predicted slope ``g``: where J is smooth the numerator is of
+    third order in ``t`` (the curvature cancels), so it is small near a minimum too, where the
+    slope is small and the curvature is not. Infinite when the differences saw no change at all
+    (a plateau or a staircase); 0 when the gradient points out of the box at a corner (nothing
+    to check, no evaluation).
+    """
+    if not gradient.any():
+        return np.inf
+    reach = 2.0 * step
+    direction = -gradient
+    held = ((u >= 1.0 - reach) & (direction > 0.0)) | ((u <= reach) & (direction < 0.0))
+    direction[held] = 0.0
+    norm = float(np.linalg.norm(direction))
+    if norm == 0.0:
+        return 0.0
+    direction /= norm
+    moves = np.array([step, reach])
+    secant = (score(u + moves[:, None] * direction) - value) / moves
+    predicted = float(gradient @ direction)
+    mismatch = abs(secant[1] - 2.0 * secant[0] + predicted)
+    return float(mismatch / max(abs(predicted), *np.abs(secant)))
+
+
 def _smooth_along(
     run: RunState, config: Config, u: np.ndarray, value: float, gradient: np.ndarray
 ) -> bool:
-    """The smoothness check: do the slopes down ``gradient`` fit the differences' prediction?
+    """The smoothness check of the first polish (:func:`smoothness_mismatch`, one batch)."""
 
-    ``u`` is the normalised point, ``value`` its J and ``gradient`` the forward differences'
-    (normalised coordinates). Scores one batch of two points, ``t`` = ``smoothness_step`` and
-    twice that down the gradient (coordinates at a wall it points out of held), and compares
-    the secant slopes ``s(t)`` with the predicted slope ``g``: where J is smooth,
-    ``s(2t) − 2 s(t) + g`` is of third order in ``t`` (the curvature cancels), so the check
-    passes near a minimum too, where the slope is small and the curvature is not.
-    """
-    h = 2.0 * config.smoothness_step
-    direction = -gradient
-    held = ((u >= 1.0 - h) & (direction > 0.0)) | ((u <= h) & (direction < 0.0))
-    direction[held] = 0.0
-    norm = float(np.linalg.norm(direction))
-    if not gradient.any():
-        return False  # the differences saw no change at all: a plateau or a staircase
-    if norm == 0.0:
-        return True  # the gradient points out of the box at a corner: nothing to check
-    direction /= norm
-    t = config.smoothness_step
-    points = u + np.array([[t], [2.0 * t]]) * direction
-    values = score_or_unwind(run, cmaes.to_box(run, points))
-    secant = (values - value) / np.array([t, 2.0 * t])
-    predicted = float(gradient @ direction)
-    mismatch = abs(secant[1] - 2.0 * secant[0] + predicted)
-    return bool(mismatch <= config.smoothness_limit * max(abs(predicted), *np.abs(secant)))
+    def score(points: np.ndarray) -> np.ndarray:
+        return score_or_unwind(run, cmaes.to_box(run, points))
+
+    mismatch = smoothness_mismatch(score, u, value, gradient, config.smoothness_step)
+    return mismatch <= config.smoothness_limit
 
 
 def _polish(run: RunState, config: Config, plan: _Polish) -> Outcome:
