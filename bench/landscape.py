@@ -127,8 +127,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(
             f"\n# kinks: one-sided slopes (J(x + s d) − J(x)) / s / J(x) / (J(x − s d) − J(x)) "
             f"/ s / J(x) at the best of cmaes, {args.reference_budget} evaluations, seed 0, "
-            "along a random unit direction d of the normalised box (default_rng(1)), none along the "
-            "gains on a wall\n"
+            "along a random unit direction d of the normalised box (default_rng(1)), none along "
+            "the gains on a wall\n"
         )
         print("| problem | " + " | ".join(f"s = {s:.0e}" for s in SCALES) + " |")
         print("|---|" + "---|" * len(SCALES))
