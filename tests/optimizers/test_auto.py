@@ -292,3 +292,55 @@ def test_all_twelve_drive_runs_reach_the_target(
     ]
     gaps = np.array(finals) / BEST_KNOWN[structure] - 1.0
     assert gaps.max() <= tolerance, gaps
+
+
+def _unit_score(objective):
+    """``objective`` on normalised points of ``BOX`` (the check's ``score``)."""
+    width = BOX[:, 1] - BOX[:, 0]
+    return lambda points: objective(BOX[:, 0] + points * width)
+
+
+def _forward_differences(score, u: np.ndarray, step: float = 1e-6):
+    values = score(np.vstack([u, u + step * np.eye(u.size)]))
+    return float(values[0]), (values[1:] - values[0]) / step
+
+
+@pytest.mark.parametrize("at", [0.3, 0.5 + 1e-5])  # a slope, and next to the bowl's minimum
+def test_the_smoothness_mismatch_is_small_on_a_smooth_bowl_even_near_its_minimum(at) -> None:
+    from drivetune.optimizers.auto import smoothness_mismatch
+
+    score = _unit_score(lambda X: np.sum(((X - BOX.mean(axis=1)) / 7.0) ** 2, axis=1))
+    u = np.full(3, at)
+    value, gradient = _forward_differences(score, u)
+    assert smoothness_mismatch(score, u, value, gradient, 1e-4) < 0.05
+
+
+def test_the_smoothness_mismatch_is_about_one_on_a_staircase() -> None:
+    """Quantised J whose next step lies within the forward differences' reach: they see the
+    step (slopes a thousand times the ramp's), the secants over a hundred times that reach see
+    the ramp, so ``predicted`` dominates the mismatch."""
+    from drivetune.optimizers.auto import smoothness_mismatch
+
+    width = BOX[:, 1] - BOX[:, 0]
+    u = np.full(3, 0.3)
+    edge = np.sum(BOX[:, 0] + u * width) + 0.5e-6 * width.min()  # the next step of J
+
+    def staircase(X: np.ndarray) -> np.ndarray:
+        return np.floor((np.sum(X, axis=1) - edge) * 1e3) / 1e3
+
+    score = _unit_score(staircase)
+    value, gradient = _forward_differences(score, u)
+    assert np.all(gradient > 100.0 * width)  # the ramp's slope is the width
+    assert smoothness_mismatch(score, u, value, gradient, 1e-4) > 0.9
+
+
+def test_the_smoothness_mismatch_of_no_change_and_of_a_corner() -> None:
+    from drivetune.optimizers.auto import smoothness_mismatch
+
+    def never(points: np.ndarray) -> np.ndarray:
+        raise AssertionError("no evaluation expected")
+
+    u = np.ones(3)
+    assert smoothness_mismatch(never, u, 1.0, np.zeros(3), 1e-4) == np.inf  # a plateau
+    corner = smoothness_mismatch(never, u, 1.0, -np.ones(3), 1e-4)  # descent leaves the box
+    assert corner == 0.0
