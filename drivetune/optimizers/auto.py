@@ -37,15 +37,18 @@ one evaluation, not ``d + 1``; L-BFGS-B gets the last gradient with the rejected
 its line search only uses to interpolate back). CMA-ES, started after the TPE phase, takes the
 rest of the budget when the polish ends.
 
-**A smoothness check** guards every run's first polish: after its first gradient, two more
-points, ``smoothness_step`` (of the box width) and twice that down the gradient, are scored in
-one batch; where their secant slopes do not fit the slope the forward differences predict
-(:func:`smoothness_mismatch` above ``smoothness_limit``), or the differences saw
-no change at all, J is not smooth at the scale of ``step`` (a quantised measurement such as an
-encoder's, a staircase) and no polish runs in this run: the rest of the budget is the evolution
-strategy's. Measured at CMA-ES's best points after 30, 90 and 300 evaluations (4 seeds) on 15
-of the suite's problems, the mismatch was at most 0.18 wherever J is smooth and 0.94-1.02 with
-a 36,000-pulse encoder.
+**A smoothness check** guards the first polish above the small budgets: after its first
+gradient, two more points, ``smoothness_step`` (of the box width) and twice that down the
+gradient, are scored in one batch; where their secant slopes do not fit the slope the forward
+differences predict (:func:`smoothness_mismatch` above ``smoothness_limit``), or the differences
+saw no change at all, J is not smooth at the scale of ``step`` (a quantised measurement such as
+an encoder's, a staircase) and no polish runs in this run: the rest of the budget is the
+evolution strategy's. Measured at CMA-ES's best points after 30, 90 and 300 evaluations (4
+seeds) on the suite's 30 problems (``bench/landscape.py``, ``bench/results/landscape.txt``),
+the mismatch was at most 0.18 wherever J is smooth and 0.94-1.02 with a 36,000-pulse encoder.
+The small-budget mode runs no check: its polish already scores a trial point alone, so a
+staircase costs it one evaluation per rejected trial, and on the encoder problem at 100
+evaluations the check cost more than it saved (median gap 0.69 % with it, 0.67 % without).
 
 The polish draws nothing from ``run.rng`` and tells the strategy nothing, so above the small
 budgets the evolution strategy's batches inside ``auto`` are plain CMA-ES's, generation for
@@ -142,7 +145,7 @@ class Config(OptimizerConfig):
     smoothness_step: float = option(
         1e-4,
         "Step of the first polish's smoothness check down its first gradient, as a fraction of "
-        "the box width (0: no check).",
+        "the box width (0: no check; the small-budget mode runs none).",
         minimum=0.0,
         maximum=0.1,
     )
@@ -425,7 +428,7 @@ def search(run: RunState, config: Config) -> None:
     polished = np.inf
     stretch_rate: float | None = None  # J lowered per evaluation by the last stretch
     polish_again = True
-    check = config.smoothness_step > 0.0
+    check = config.smoothness_step > 0.0 and not small
     while True:
         if polish_again and run.best_f < polished and run.remaining >= run.dim + 1:
             plan = _Polish(np.ones(run.dim), lazy=False, check=check)

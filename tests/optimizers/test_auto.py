@@ -267,8 +267,8 @@ def test_the_small_budget_polish_steps_at_the_scale_of_the_tpe_phases_best_point
     origin = (batches[start][0] - BOX[:, 0]) / width
     differences = (batches[start][1:] - batches[start][0]) / width
     gradient = (bowl(batches[start][1:]) - bowl(batches[start][:1])) / np.diag(differences)
-    assert batches[start + 1].shape[0] == 2  # the smoothness check
-    trial = (batches[start + 2][0] - BOX[:, 0]) / width
+    assert batches[start + 1].shape[0] == 1  # the trial, alone: no smoothness check here
+    trial = (batches[start + 1][0] - BOX[:, 0]) / width
     np.testing.assert_allclose(trial - origin, -(spread**2) * gradient, rtol=1e-4)
 
 
