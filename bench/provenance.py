@@ -154,20 +154,29 @@ def kernel_lines() -> list[str]:
     ]
 
 
-def commit() -> str:
-    """The commit of the tree, with "+ uncommitted changes" when it has them."""
+OUTPUTS = ":(exclude)bench/results"
+"""The pathspec of the benchmarks' outputs, which do not make a tree dirty."""
+
+
+def commit(root: Path = ROOT) -> str:
+    """The commit of the tree, with "+ uncommitted changes" when it has them.
+
+    Changes under ``bench/results/`` do not count: they are the outputs, not what is measured
+    (``scripts/bench-all`` rewrites one output after another, and every benchmark after the
+    first would otherwise be marked).
+    """
     try:
         head = subprocess.run(
             ["git", "rev-parse", "--short=12", "HEAD"],
-            cwd=ROOT,
+            cwd=root,
             capture_output=True,
             text=True,
             timeout=10,
             check=True,
         ).stdout.strip()
         dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
-            cwd=ROOT,
+            ["git", "status", "--porcelain", "--untracked-files=no", "--", ".", OUTPUTS],
+            cwd=root,
             capture_output=True,
             text=True,
             timeout=10,

@@ -83,3 +83,27 @@ def test_every_benchmark_runs_its_main_through_the_shared_header() -> None:
         if "measured" not in calls:
             missing.append(path.name)
     assert missing == []
+
+
+def _git(root: Path, *args: str) -> None:
+    subprocess.run(["git", *args], cwd=root, check=True, capture_output=True)
+
+
+def test_a_rewritten_output_does_not_mark_the_next_benchmark_s_commit_dirty(
+    tmp_path: Path,
+) -> None:
+    """``scripts/bench-all`` runs benchmarks one after another, each rewriting its output under
+    ``bench/results/``: that is not a change to what the next one measures. A change anywhere
+    else is."""
+    (tmp_path / "bench" / "results").mkdir(parents=True)
+    output, source = tmp_path / "bench" / "results" / "a.txt", tmp_path / "code.py"
+    output.write_text("figure 1\n")
+    source.write_text("x = 1\n")
+    _git(tmp_path, "init", "-q")
+    _git(tmp_path, "add", ".")
+    _git(tmp_path, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "one")
+    assert "uncommitted" not in provenance.commit(tmp_path)
+    output.write_text("figure 2\n")
+    assert "uncommitted" not in provenance.commit(tmp_path)
+    source.write_text("x = 2\n")
+    assert provenance.commit(tmp_path).endswith(" + uncommitted changes")
