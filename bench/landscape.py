@@ -1,6 +1,7 @@
 """What the recommended tuner's polish sees of J: the smoothness check's mismatch, and kinks.
 
-Two tables over problems of the held-out suite (``bench/auto_tuner.py --suite suite``):
+Two tables over the problems of the held-out suite's three parts (``bench/auto_tuner.py
+--suite suite``, 30 variants):
 
 1. **The smoothness check** (``drivetune.optimizers.auto.smoothness_mismatch``) at plain
    CMA-ES's best point after 30, 90 and 300 evaluations (seeds 0-3 of ``default_rng``), with

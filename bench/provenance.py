@@ -163,7 +163,9 @@ def commit(root: Path = ROOT) -> str:
 
     Changes under ``bench/results/`` do not count: they are the outputs, not what is measured
     (``scripts/bench-all`` rewrites one output after another, and every benchmark after the
-    first would otherwise be marked).
+    first would otherwise be marked). That includes the bench study's cache of optima,
+    ``bench_study_optima.json``, which ``bench/bench_study.py`` writes and reads back: a hand
+    edit of it would go unmarked.
     """
     try:
         head = subprocess.run(
@@ -180,9 +182,10 @@ def commit(root: Path = ROOT) -> str:
             capture_output=True,
             text=True,
             timeout=10,
+            check=True,  # a git that refused the pathspec must not pass for a clean tree
         ).stdout.strip()
     except (OSError, subprocess.SubprocessError):
-        return "unknown (not a git checkout)"
+        return "unknown (git could not say: not a checkout, or no git)"
     return f"{head} + uncommitted changes" if dirty else head
 
 

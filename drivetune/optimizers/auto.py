@@ -66,6 +66,7 @@ import numpy as np
 from drivetune.optimizers import cmaes
 from drivetune.optimizers.config import MAX_POPULATION, OptimizerConfig, option
 from drivetune.optimizers.driver import RunState
+from drivetune.optimizers.errors import OptimizerError
 from drivetune.optimizers.unwind import call_library, score_or_unwind
 
 if TYPE_CHECKING:
@@ -182,6 +183,23 @@ class Config(OptimizerConfig):
         "the TPE phase's best points.",
         minimum=2,
     )
+
+    def check(self) -> None:
+        """The smoothness check compares secants over ``smoothness_step`` with forward
+        differences over ``step``: their own error, of order ``step`` times the curvature, must
+        be small beside it, or a smooth J near a minimum fails the check (on a bowl at its
+        minimum the mismatch is 0.0087, 0.087 and 0.87 at ratios of 100, 10 and 1)."""
+        if self.smoothness_step and self.step > self.smoothness_step / SMOOTHNESS_RATIO:
+            raise OptimizerError(
+                "step",
+                f"must be at most smoothness_step / {SMOOTHNESS_RATIO:g} = "
+                f"{self.smoothness_step / SMOOTHNESS_RATIO!r} while the smoothness check runs "
+                f"(smoothness_step=0 turns it off), got {self.step!r}",
+            )
+
+
+SMOOTHNESS_RATIO = 10.0
+"""``smoothness_step`` is at least this many times the forward differences' ``step``."""
 
 
 class _Evolution:
@@ -342,10 +360,10 @@ def _polish(run: RunState, config: Config, plan: _Polish) -> Outcome:
             f = np.concatenate([value, score_or_unwind(run, cmaes.to_box(run, points[1:]))])
         else:
             f = score_or_unwind(run, cmaes.to_box(run, points))
-        record(float(f.min()))
-        if plan.check and len(bests) == 2:  # the first request
+        if plan.check and len(bests) == 1:  # the first request
             if not _smooth_along(run, config, u, float(f[0]), (f[1:] - f[0]) / steps):
                 raise _NotSmooth
+        record(float(f.min()))
         gradient = scale * (f[1:] - f[0]) / steps
         return float(f[0]), gradient
 

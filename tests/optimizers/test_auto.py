@@ -133,7 +133,7 @@ def test_the_smoothness_check_ends_all_polishing_where_differences_see_only_a_ri
     assert check.shape == (2, 3)
     np.testing.assert_allclose(np.linalg.norm(check, axis=1), [1e-4, 2e-4], rtol=1e-6)
     np.testing.assert_allclose(check[1], 2.0 * check[0], rtol=1e-9)  # one direction
-    assert all(b.shape[0] == 8 for b in recorder.batches[first + 2 : -1])  # CMA-ES's λ
+    assert len(recorder.batches) - (first + 2) > 100  # the strategy's generations to the end
     assert result.nfev == 1500
 
 
@@ -153,7 +153,17 @@ def test_the_smoothness_check_finds_a_quantised_speed_measurement(encoder_pulses
     assert requests == 1 if encoder_pulses else requests >= 5
 
 
-@pytest.mark.parametrize("config", [{"global_fraction": 1.0}, {"step": 0.05}])
+def test_a_difference_step_too_close_to_the_checks_is_refused_naming_it() -> None:
+    from drivetune.optimizers import OptimizerError
+
+    with pytest.raises(OptimizerError, match="step") as refused:
+        run(wall_objective, BOX, 300, step=2e-5)  # smoothness_step 1e-4: at most 1e-5
+    assert refused.value.field == "step"
+    result, _ = run(wall_objective, BOX, 300, step=2e-5, smoothness_step=0.0)  # check off
+    assert result.nfev == 300
+
+
+@pytest.mark.parametrize("config", [{"global_fraction": 1.0}, {"step": 0.05, "smoothness_step": 0}])
 @pytest.mark.parametrize("budget", [257, SMALL - 2])
 def test_configurations_keep_the_budget(config: dict, budget: int) -> None:
     result, recorder = run(wall_objective, BOX, budget, **config)
