@@ -41,10 +41,12 @@ SHELL_ENV = {
     "DRIVETUNE_LEASE_SECONDS": str(LEASE_SECONDS),
     "DRIVETUNE_HEARTBEAT_SECONDS": "0.5",
 }
+BUDGET = 30000
+"""Evaluations per run: about 2.3 s of computation on a Zen 4, beside the 0.5 s heartbeat."""
 SPEC = {
     "problem": {"structure": 1},
     "optimizer": {"name": "bioa", "config": {}},
-    "budget": {"max_evals": 6000},
+    "budget": {"max_evals": BUDGET},
     "runs": 12,
     "seed": 2026,
     "name": "compose-equivalent",
@@ -67,10 +69,21 @@ def ready(base: str, api: ServiceProcess) -> bool:
 
 
 def found_running(engine: Any, pids: dict[int, ServiceProcess], into: list[Run]) -> bool:
-    """Put into ``into`` a run in mid-computation (it has heartbeaten) on one of ``pids``."""
+    """Put into ``into`` a run in mid-computation on one of ``pids``: it has heartbeaten, and
+    at most half its budget is spent, so that it cannot finish before the kill that follows.
+
+    (With 6,000 evaluations, about 0.45 s of computation on a Zen 4, the first heartbeat
+    with progress came at 53-86 % of the run, and a fresh-clone CI run killed a worker that had
+    just stored its run: no run took a second attempt.)
+    """
+    half = BUDGET // 2
     with read_session(engine) as session:
         runs = session.execute(
-            select(Run).where(Run.status == "running", Run.progress_iteration.is_not(None))
+            select(Run).where(
+                Run.status == "running",
+                Run.progress_iteration.is_not(None),
+                Run.progress_nfev <= half,
+            )
         ).scalars()
         into += [r for r in runs if r.lease_owner and int(r.lease_owner.split(":")[1]) in pids]
     return bool(into)
