@@ -40,7 +40,7 @@ import numpy as np
 
 from drivetune.engine import Problem
 from drivetune.optimizers import Budget, minimize
-from drivetune.optimizers.auto import Config, smoothness_mismatch
+from drivetune.optimizers.auto import Config, difference_points, smoothness_mismatch
 
 BUDGETS = (30, 90, 300)
 """Evaluations of plain CMA-ES before the point the check is measured at."""
@@ -65,8 +65,8 @@ def check_at(problem: Problem, x: np.ndarray, config: Config) -> float:
         return problem.batch_objective(np.clip(lower + points * width, lower, lower + width))
 
     u = np.clip((x - lower) / width, 0.0, 1.0)
-    steps = np.where(u + config.step <= 1.0, config.step, -config.step)
-    values = score(np.vstack([u, u + np.diag(steps)]))
+    points, steps = difference_points(u, config.step)
+    values = score(points)
     gradient = (values[1:] - values[0]) / steps
     return smoothness_mismatch(score, u, float(values[0]), gradient, config.smoothness_step)
 

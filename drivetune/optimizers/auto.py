@@ -74,7 +74,14 @@ if TYPE_CHECKING:
 
     from cmaes import CMA
 
-__all__ = ["Config", "search", "smoothness_mismatch", "CITATION", "DESCRIPTION"]
+__all__ = [
+    "Config",
+    "search",
+    "difference_points",
+    "smoothness_mismatch",
+    "CITATION",
+    "DESCRIPTION",
+]
 
 DESCRIPTION = (
     "Recommended for the best gains: plain IPOP CMA-ES with a safeguarded L-BFGS-B polish of "
@@ -272,6 +279,19 @@ Outcome = Literal["over", "ended", "not smooth"]
 """How a polish ended: the run is over, it gave the budget back, or J is not smooth."""
 
 
+def difference_points(u: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """The polish's forward-difference stencil at the normalised point ``u``.
+
+    Returns the ``(d + 1, d)`` points — ``u``, then ``u`` moved by ``h`` along each coordinate,
+    backward (``-h``) where the forward step would leave the box — and the ``(d,)`` steps.
+    """
+    d = u.size
+    steps = np.where(u + h <= 1.0, h, -h)
+    points = np.repeat(u[None, :], d + 1, axis=0)
+    points[1:][np.arange(d), np.arange(d)] += steps
+    return points, steps
+
+
 def smoothness_mismatch(
     score: Callable[[np.ndarray], np.ndarray],
     u: np.ndarray,
@@ -349,9 +369,7 @@ def _polish(run: RunState, config: Config, plan: _Polish) -> Outcome:
     def value_and_gradient(v: np.ndarray) -> tuple[float, np.ndarray]:
         nonlocal gradient
         u = np.clip(scale * v, 0.0, 1.0)
-        steps = np.where(u + h <= 1.0, h, -h)
-        points = np.repeat(u[None, :], d + 1, axis=0)
-        points[1:][np.arange(d), np.arange(d)] += steps
+        points, steps = difference_points(u, h)
         if plan.lazy and len(bests) > 1:  # the first request is the start, not a trial
             value = score_or_unwind(run, cmaes.to_box(run, points[:1]))
             if value[0] > bests[-1]:  # a rejected trial: its gradient would not be used
@@ -360,11 +378,12 @@ def _polish(run: RunState, config: Config, plan: _Polish) -> Outcome:
             f = np.concatenate([value, score_or_unwind(run, cmaes.to_box(run, points[1:]))])
         else:
             f = score_or_unwind(run, cmaes.to_box(run, points))
+        differences = f[1:] - f[0]
         if plan.check and len(bests) == 1:  # the first request
-            if not _smooth_along(run, config, u, float(f[0]), (f[1:] - f[0]) / steps):
+            if not _smooth_along(run, config, u, float(f[0]), differences / steps):
                 raise _NotSmooth
         record(float(f.min()))
-        gradient = scale * (f[1:] - f[0]) / steps
+        gradient = scale * differences / steps
         return float(f[0]), gradient
 
     try:
