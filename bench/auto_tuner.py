@@ -283,14 +283,102 @@ before ``auto`` was changed again, when the first held-out part had been run by 
 ``auto``; it adds the bench's imperfections (friction, encoder, current loop, computation delay)
 and another inertia pair. ``auto`` is judged on it, never tuned on it."""
 
+FOURTH: dict[str, tuple[str, dict[str, Any]]] = {
+    "s1-damped": (
+        "Structure 1, shaft damping Dc 0.02 p.u.",
+        {"structure": 1, "plant": {"Dc": 0.02}},
+    ),
+    "s2-torque-limit": (
+        "Structure 2, torque limit 1.5 p.u. instead of 3",
+        {"structure": 2, "plant": {"torque_limit": 1.5}},
+    ),
+    "s3-transport-heavy": (
+        "Structure 3, transport delay, heavy drive (T1 0.3 s, T2n 0.7 s)",
+        {"structure": 3, "delay": "transport", "plant": {"T1": 0.3, "T2n": 0.7}},
+    ),
+    "s1-weights": (
+        "Structure 1, other weights of eq. (23) (speed terms 1.0, 0.4, 0.8, 0.8; torque 0.4)",
+        {
+            "structure": 1,
+            "weights": {
+                "tracking": 1.0,
+                "torsion": 0.4,
+                "effort_nominal": 0.4,
+                "effort_robust": 0.4,
+            },
+        },
+    ),
+    "s2-current-friction": (
+        "Structure 2, 1 ms current loop, Coulomb friction (c1 0.01, c2 0.02 p.u.)",
+        {"structure": 2, "plant": {"Ti": 0.001, "c1": 0.01, "c2": 0.02}},
+    ),
+    "s1-inertia-narrow": (
+        "Structure 1, robust inertia 2 x T2n instead of 3.6",
+        {"structure": 1, "inertia": [1.0, 2.0]},
+    ),
+    "s3-lag-observer-fast": (
+        "Structure 3 (lag), observer omega 150 rad/s, xi 0.8",
+        {"structure": 3, "delay": "lag", "observer": {"omega": 150.0, "xi": 0.8}},
+    ),
+    "s2-small-steps": (
+        "Structure 2, 0.1 p.u. reference step, 0.3 load at 0.8 s, 1.6 s horizon",
+        {
+            "structure": 2,
+            "scenario": {"wref": 0.1, "load": 0.3, "load_time": 0.8, "horizon": 1.6},
+        },
+    ),
+    "s1-encoder-noise": (
+        "Structure 1, 10,000-pulse encoder (rated 157 rad/s), noise sigma 0.002 p.u.",
+        {
+            "structure": 1,
+            "scenario": {"encoder_pulses": 10000, "rated_speed": 157.0, "noise_sigma": 0.002},
+        },
+    ),
+    "s3-squared-wide": (
+        "Structure 3, squared errors, wide box (kp 0-60, ki 0-600, k1 ±1, k7 ±0.02, td 0.001-0.4)",
+        {
+            "structure": 3,
+            "error": "squared",
+            "bounds": {**_WIDE, "k7": [-0.02, 0.02], "td": [0.001, 0.4]},
+        },
+    ),
+    "s2-scenario-worst": (
+        "Structure 2, the worst of a scenario set (inertia 1, 2.5, 4 x T2n; Tc 0.0013, 0.0026, "
+        "0.0039 s)",
+        {
+            "structure": 2,
+            "scenarios": {
+                "inertia": [1.0, 2.5, 4.0],
+                "plant.Tc": [0.0013, 0.0026, 0.0039],
+                "aggregate": "worst",
+            },
+        },
+    ),
+    "s3-lag-long-light": (
+        "Structure 3 (lag), light drive (T1 0.1 s, T2n 0.25 s), 3 s horizon, load at 1.5 s",
+        {
+            "structure": 3,
+            "delay": "lag",
+            "plant": {"T1": 0.1, "T2n": 0.25},
+            "scenario": {"horizon": 3.0, "load_time": 1.5},
+        },
+    ),
+}
+"""A fourth part, held out from the tenth session's change: fixed (and committed) before that
+change was measured on it, when every problem of the first three parts had been seen by some
+version of ``auto``; it adds shaft damping, a torque limit, other weights of eq. (23), a
+quantised and noisy speed on Structure 1, and a worst-case scenario set. ``auto`` is judged on
+it, never tuned on it."""
+
 SUITES: dict[str, dict[str, tuple[str, dict[str, Any]]]] = {
     "paper": PAPER,
     "design": DESIGN,
     "held-out": HELD_OUT,
     "fresh": FRESH,
-    "suite": {**DESIGN, **HELD_OUT, **FRESH},
+    "fourth": FOURTH,
+    "suite": {**DESIGN, **HELD_OUT, **FRESH, **FOURTH},
 }
-"""``--suite``: the paper's problems, one part of the held-out suite, or all three."""
+"""``--suite``: the paper's problems, one part of the held-out suite, or all four."""
 
 REFERENCE = (("cmaes", (0, 1, 2)), ("de", (0, 1)))
 """Long reference runs per problem: optimiser and the seeds of ``default_rng(seed)``."""

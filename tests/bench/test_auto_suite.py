@@ -5,22 +5,23 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bench.auto_tuner import DESIGN, FRESH, HELD_OUT, SUITES
+from bench.auto_tuner import DESIGN, FOURTH, FRESH, HELD_OUT, SUITES
 from drivetune.engine import Problem
 
-PARTS = {"design": DESIGN, "held-out": HELD_OUT, "fresh": FRESH}
+PARTS = {"design": DESIGN, "held-out": HELD_OUT, "fresh": FRESH, "fourth": FOURTH}
 
 
-def test_the_suite_is_its_three_disjoint_parts() -> None:
+def test_the_suite_is_its_four_disjoint_parts() -> None:
     keys = [key for part in PARTS.values() for key in part]
     assert len(keys) == len(set(keys))
-    assert SUITES["suite"] == {**DESIGN, **HELD_OUT, **FRESH}
+    assert SUITES["suite"] == {**DESIGN, **HELD_OUT, **FRESH, **FOURTH}
     assert all(SUITES[name] is part for name, part in PARTS.items())
 
 
-def test_the_fresh_part_holds_at_least_twelve_variants_of_every_structure() -> None:
-    assert len(FRESH) >= 12
-    assert {data["structure"] for _, data in FRESH.values()} == {1, 2, 3}
+@pytest.mark.parametrize("part", [FRESH, FOURTH], ids=["fresh", "fourth"])
+def test_a_later_part_holds_at_least_twelve_variants_of_every_structure(part: dict) -> None:
+    assert len(part) >= 12
+    assert {data["structure"] for _, data in part.values()} == {1, 2, 3}
 
 
 @pytest.mark.parametrize("key", list(SUITES["suite"]))
