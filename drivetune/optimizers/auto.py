@@ -11,7 +11,7 @@ normalised to ``[0, 1]^d`` and every candidate goes through the shared driver, s
 history and callback behave as for every optimiser:
 
 1. **evolution** — IPOP CMA-ES exactly as the registry's ``cmaes`` runs it (the same strategy,
-   restarts and draws from ``run.rng``), for ``global_fraction`` (half) of the budget;
+   restarts and draws from ``run.rng``), for ``global_fraction`` of the budget;
 2. **polish** — ``scipy.optimize.minimize(method="L-BFGS-B")`` from the best point so far,
    bounds ``[0, 1]^d``; each value-and-gradient request is **one batch** of ``d + 1``
    candidates (the point and a forward difference of ``step`` per coordinate, a backward one
@@ -123,7 +123,7 @@ class Config(OptimizerConfig):
         maximum=1.0,
     )
     global_fraction: float = option(
-        0.5,
+        0.3,
         "Share of the remaining budget CMA-ES spends before the (next) polish.",
         exclusive_minimum=0.0,
         maximum=1.0,
