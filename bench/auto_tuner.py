@@ -366,9 +366,9 @@ FOURTH: dict[str, tuple[str, dict[str, Any]]] = {
 }
 """A fourth part, held out from the tenth session's change (a first phase of half the budget,
 measured on it and then reverted): fixed (and committed) before that change was measured on it,
-when every problem of the first three parts had been seen by some version of ``auto``; it adds shaft damping, a torque limit, other weights of eq. (23), a
-quantised and noisy speed on Structure 1, and a worst-case scenario set. ``auto`` is judged on
-it, never tuned on it."""
+when every problem of the first three parts had been seen by some version of ``auto``; it adds
+shaft damping, a torque limit, other weights of eq. (23), a quantised and noisy speed on
+Structure 1, and a worst-case scenario set. ``auto`` is judged on it, never tuned on it."""
 
 SUITES: dict[str, dict[str, tuple[str, dict[str, Any]]]] = {
     "paper": PAPER,
