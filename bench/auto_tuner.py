@@ -53,14 +53,16 @@ import argparse
 import os
 import platform
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor
 from typing import Any
 
 import numpy as np
 
 from drivetune.engine import Problem
-from drivetune.optimizers import Budget, minimize, parse_config_overrides
+from drivetune.jobs.chunks import chunked_objective
+from drivetune.optimizers import Budget, Constrained, minimize, parse_config_overrides
+from drivetune.optimizers.driver import Objective
 
 PAPER: dict[str, tuple[str, dict[str, Any]]] = {
     "s1": ("Structure 1, the paper's problem", {"structure": 1}),
@@ -390,21 +392,48 @@ _SEED_LIMIT = 2**32
 """Optuna's samplers take integer seeds in ``[0, 2**32)``."""
 
 
-def tpe_run(problem: Problem, budget: int, rng: np.random.Generator) -> float:
-    """Best J of Optuna's TPE sampler at its defaults, one trial per evaluation.
+def study_objective(problem: Problem) -> Objective:
+    """The objective the service's runs of ``problem`` minimise, in one chunk.
 
-    A benchmark-only peer (optuna is a dev dependency): the sampler's seed is drawn from ``rng``.
+    J, or under the problem's ``"limits"`` the ``Constrained`` scores the optimisers rank
+    feasibility-first (:func:`drivetune.jobs.chunks.chunked_objective`): the benchmark tunes and
+    judges a constrained variant as a study would, not unconstrained.
+    """
+    if problem.objectives:
+        raise ValueError("the benchmark scores single-objective problems only")
+    return chunked_objective(problem, threads=1, should_stop=None)
+
+
+def ranked_objective(problem: Problem) -> Callable[[np.ndarray], np.ndarray]:
+    """:func:`study_objective` as one value per candidate: J, or the ranking value under limits
+    (``offset + violation`` for infeasible gains, above every feasible J) — what a peer without
+    a notion of limits (TPE) is told, and what the benchmark's gaps are computed on."""
+    objective = study_objective(problem)
+
+    def ranked(X: np.ndarray) -> np.ndarray:
+        scores = objective(X)
+        return scores.ranking() if isinstance(scores, Constrained) else np.asarray(scores)
+
+    return ranked
+
+
+def tpe_run(problem: Problem, budget: int, rng: np.random.Generator) -> float:
+    """Best value of Optuna's TPE sampler at its defaults, one trial per evaluation.
+
+    A benchmark-only peer (optuna is a dev dependency): the sampler's seed is drawn from ``rng``;
+    it is told :func:`ranked_objective`'s values.
     """
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     sampler = optuna.samplers.TPESampler(seed=int(rng.integers(_SEED_LIMIT)))
     study = optuna.create_study(sampler=sampler)
+    objective = ranked_objective(problem)
     best = np.inf
     for _ in range(budget):
         trial = study.ask()
         x = np.array([[trial.suggest_float(name, lo, hi) for name, lo, hi in problem.bounds]])
-        value = float(problem.batch_objective(x)[0])
+        value = float(objective(x)[0])
         study.tell(trial, value)
         best = min(best, value)
     return best
@@ -413,18 +442,21 @@ def tpe_run(problem: Problem, budget: int, rng: np.random.Generator) -> float:
 def run_once(
     problem: Problem, name: str, budget: int, rng: np.random.Generator, config: dict[str, Any]
 ) -> float:
-    """J of one run of ``name`` (a registered optimiser, or ``tpe``) on ``problem``."""
+    """The best value of one run of ``name`` (a registered optimiser, or ``tpe``) on
+    ``problem``: J, or under limits the ranking value of :func:`ranked_objective`."""
     if name == "tpe":
         return tpe_run(problem, budget, rng)
     result = minimize(
         name,
-        problem.batch_objective,
+        study_objective(problem),
         problem.bounds_array,
         budget=Budget(budget),
         rng=rng,
         config=config,
     )
-    return float(result.fun)
+    if problem.limits is None or result.feasible:
+        return float(result.fun)
+    return float(ranked_objective(problem)(result.x[None, :])[0])
 
 
 Task = tuple[str, str, int, int, bool]

@@ -61,9 +61,12 @@ WALL = 1e-9
 def check_at(problem: Problem, x: np.ndarray, config: Config) -> float:
     """The smoothness check's mismatch at ``x``, with the polish's forward differences."""
     lower, width = problem.bounds_array[:, 0], np.diff(problem.bounds_array, axis=1)[:, 0]
+    from bench.auto_tuner import ranked_objective
+
+    objective = ranked_objective(problem)
 
     def score(points: np.ndarray) -> np.ndarray:
-        return problem.batch_objective(np.clip(lower + points * width, lower, lower + width))
+        return objective(np.clip(lower + points * width, lower, lower + width))
 
     u = np.clip((x - lower) / width, 0.0, 1.0)
     points, steps = difference_points(u, config.step)
@@ -76,17 +79,20 @@ def one_sided_slopes(problem: Problem, x: np.ndarray, direction: np.ndarray) -> 
     """``(J(x ± s·d) − J(x)) / s / J(x)`` for each of :data:`SCALES`, as table cells."""
     lower, upper = problem.bounds_array[:, 0], problem.bounds_array[:, 1]
     width = upper - lower
-    value = float(problem.batch_objective(x[None, :])[0])
+    from bench.auto_tuner import ranked_objective
+
+    objective = ranked_objective(problem)
+    value = float(objective(x[None, :])[0])
     cells = []
     for s in SCALES:
         points = np.clip(x + np.array([[s], [-s]]) * direction * width, lower, upper)
-        ahead, behind = (problem.batch_objective(points) - value) / s / value
+        ahead, behind = (objective(points) - value) / s / value
         cells.append(f"{ahead:+.2e} / {behind:+.2e}")
     return cells
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from bench.auto_tuner import SUITES
+    from bench.auto_tuner import SUITES, study_objective
 
     suite = SUITES["suite"]
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -111,7 +117,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             for budget in BUDGETS:
                 run = minimize(
                     "cmaes",
-                    problem.batch_objective,
+                    study_objective(problem),
                     problem.bounds_array,
                     budget=Budget(budget),
                     rng=np.random.default_rng(seed),
@@ -138,7 +144,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         problem = Problem.from_dict(suite[key][1])
         run = minimize(
             "cmaes",
-            problem.batch_objective,
+            study_objective(problem),
             problem.bounds_array,
             budget=Budget(args.reference_budget),
             rng=np.random.default_rng(0),

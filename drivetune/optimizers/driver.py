@@ -79,6 +79,10 @@ class Constrained:
     violation: np.ndarray
     offset: float
 
+    def ranking(self) -> np.ndarray:
+        """The values the optimisers minimise: ``f`` where feasible, else ``offset + violation``."""
+        return np.where(self.violation == 0.0, self.f, self.offset + self.violation)
+
 
 @dataclasses.dataclass(frozen=True)
 class MultiObjective:
@@ -405,7 +409,7 @@ class RunState:
                     "objective",
                     f"a violation below 0 or a value not below the offset {raw.offset!r}",
                 )
-            out = np.where(violation == 0.0, objective, raw.offset + violation)
+            out = Constrained(objective, violation, raw.offset).ranking()
         else:
             out = _checked_scores(raw, k, X, "objective")
             objective, violation = out, np.zeros(k)
