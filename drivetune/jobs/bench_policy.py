@@ -4,7 +4,8 @@ The policy of issue 20:
 
 1. **Tune the model.** At creation, :func:`initial_state` tunes the study's problem with ``auto``
    at :data:`MODEL_BUDGET` evaluations by default (``DRIVETUNE_BENCH_MODEL_BUDGET``), seeded from
-   the study's seed, and keeps the optimum.
+   the study's seed, and keeps the optimum — tuned again under the gate's limits
+   (:func:`gated_objective`) when the gate would refuse it on the identification experiment.
 2. **Identify.** The first trial (``identification``) runs the model's optimum, if the safety
    gate on the model lets it through, on the study's experiment with a pseudo-random binary
    sequence on the step (:func:`identification_experiment`, spelled out sample by sample); if
@@ -55,9 +56,9 @@ import numpy as np
 from drivetune.engine.parameters import sample_count
 from drivetune.engine.problem import Problem
 from drivetune.identify import step_with_prbs
-from drivetune.jobs.bench_twin import Limits, Prediction, Twin, gate
+from drivetune.jobs.bench_twin import Limits, ModelTwin, Prediction, Twin, gate
 from drivetune.jobs.models import TERMINAL_TRIAL_STATUSES, TrialKind, TrialStatus
-from drivetune.optimizers import Budget, minimize
+from drivetune.optimizers import Budget, Constrained, minimize
 
 MODEL_BUDGET = 3_000
 """Evaluations of the model's ``auto`` tuning at creation, by default
@@ -140,24 +141,84 @@ def _seeds(seed: int) -> tuple[np.random.Generator, int]:
     return np.random.default_rng(tune), int(refine.generate_state(1)[0])
 
 
-def initial_state(problem: Problem, seed: int, budget: int = MODEL_BUDGET) -> dict[str, Any]:
+def initial_state(
+    problem: Problem,
+    seed: int,
+    budget: int = MODEL_BUDGET,
+    *,
+    experiment: Mapping[str, Any] | None = None,
+    limits: Limits | None = None,
+) -> dict[str, Any]:
     """Tune the model with ``auto`` for ``budget`` evaluations: what a study keeps from its
-    creation on (the twin's tuning after the identification uses the same ``budget``)."""
+    creation on (the twin's tuning after the identification uses the same ``budget``).
+
+    With the study's ``experiment`` and ``limits``: when the gate would refuse the optimum on
+    the identification experiment, the model is tuned again (``budget`` more evaluations, its own
+    generator from ``seed``) under the gate's limits on that experiment
+    (:func:`gated_objective`), so a study whose limits the unconstrained optimum exceeds starts
+    from gains it can send; the first optimum and its refusal are kept as
+    ``model_unconstrained``. An optimum the gate lets through is kept as it was, bit for bit.
+    """
     rng, _ = _seeds(seed)
-    result = minimize(
+    bounds = np.asarray(problem.bounds_array, dtype=np.float64)
+    result = minimize("auto", problem.batch_objective, bounds, budget=Budget(budget), rng=rng)
+    state = _model_state(problem, result.x, float(result.fun), result.nfev, budget)
+    if experiment is None or limits is None:
+        return state
+    probe = identification_experiment(experiment, seed)
+    refusal = gate(ModelTwin(problem).predict(state["model_optimum"], probe), limits)
+    if refusal is None:
+        return {**state, "model_limited": False}
+    limited = minimize(
         "auto",
-        problem.batch_objective,
-        np.asarray(problem.bounds_array, dtype=np.float64),
+        gated_objective(problem, probe, limits),
+        bounds,
         budget=Budget(budget),
-        rng=rng,
+        rng=np.random.default_rng(np.random.SeedSequence(seed).spawn(_LIMITED_STREAM + 1)[-1]),
     )
-    gains = {name: float(v) for name, v in zip(problem.gain_names, result.x, strict=True)}
+    unconstrained = {key: state[key] for key in ("model_optimum", "model_J", "model_nfev")}
     return {
-        "model_optimum": gains,
-        "model_J": float(result.fun),
-        "model_nfev": result.nfev,
-        "budget": budget,
+        **_model_state(problem, limited.x, float(limited.fun), result.nfev + limited.nfev, budget),
+        "model_limited": True,
+        "model_unconstrained": {**unconstrained, "refusal": refusal},
     }
+
+
+_LIMITED_STREAM = 4
+"""Index of the limited tuning's stream in ``SeedSequence(seed).spawn``: after the model's
+tuning and refinement (0, 1; :func:`_seeds`), the calibration (2) and the identification's
+sequence (3)."""
+
+
+def _model_state(
+    problem: Problem, x: np.ndarray, J: float, nfev: int, budget: int
+) -> dict[str, Any]:
+    gains = {name: float(v) for name, v in zip(problem.gain_names, x, strict=True)}
+    return {"model_optimum": gains, "model_J": J, "model_nfev": nfev, "budget": budget}
+
+
+def gated_objective(
+    problem: Problem, experiment: Mapping[str, Any], limits: Limits
+) -> Callable[[np.ndarray], Constrained]:
+    """The model's J under the gate's limits: ``Constrained`` scores whose violation is the
+    relative excess of the model twin's predicted peaks on ``experiment`` (both inertias, as
+    :func:`~drivetune.jobs.bench_twin.gate` judges them) over ``limits``; a diverging response
+    counts as far beyond them."""
+    twin = ModelTwin(problem)
+    offset = 2.0 * problem.penalty + 1.0
+
+    def objective(X: np.ndarray) -> Constrained:
+        violation = np.empty(len(X))
+        for i, x in enumerate(X):
+            gains = dict(zip(problem.gain_names, map(float, x), strict=True))
+            predicted = twin.predict(gains, experiment)
+            excess = max(predicted.torque_peak / limits.torque_peak - 1.0, 0.0) + max(
+                predicted.shaft_torque_peak / limits.shaft_torque_peak - 1.0, 0.0
+            )
+            violation[i] = excess if np.isfinite(excess) and np.isfinite(predicted.J) else offset
+        return Constrained(problem.batch_objective(X), violation, offset)
+
+    return objective
 
 
 def identification_experiment(experiment: Mapping[str, Any], seed: int) -> dict[str, Any]:

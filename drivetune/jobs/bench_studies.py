@@ -241,7 +241,13 @@ def run_compute(task: str, inputs: Mapping[str, Any]) -> dict[str, Any]:
     problem = Problem.from_dict(inputs["problem"])
     budget = int(inputs["budget"])
     if task == BenchCompute.MODEL:
-        return initial_state(problem, int(inputs["seed"]), budget)
+        return initial_state(
+            problem,
+            int(inputs["seed"]),
+            budget,
+            experiment=inputs["experiment"],
+            limits=Limits(**inputs["limits"]),
+        )
     traces = parse_traces(inputs["traces"], inputs["trial_experiment"])
     return calibrate(
         problem,
