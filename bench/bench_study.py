@@ -191,7 +191,7 @@ def bench_study(bench: Bench, seed: int, budget: int, max_experiments: int) -> O
     problem = bench.problem
     bench.simulator_seconds = 0.0
     clock = time.perf_counter()
-    tuned = initial_state(problem, seed, budget)
+    tuned = initial_state(problem, seed, budget, experiment=EXPERIMENT, limits=LIMITS)
     seconds = {"model tuning": time.perf_counter() - clock, "calibration": 0.0, "policy": 0.0}
     trials: list[TrialState] = []
     calibration: dict[str, Any] | None = None
@@ -441,7 +441,9 @@ def main() -> None:
                 started = time.perf_counter()
                 bench.rng = np.random.default_rng(seed)
                 bench.peaks.clear()
-                model_optimum = initial_state(problem, seed, args.budget)["model_optimum"]
+                model_optimum = initial_state(
+                    problem, seed, args.budget, experiment=EXPERIMENT, limits=LIMITS
+                )["model_optimum"]
                 if model_J is None:
                     model_J = true_J(truth, model_optimum)
                     print(
