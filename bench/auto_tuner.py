@@ -8,7 +8,8 @@ bandwidths, noise on the measured speed, squared errors, other scenarios, narrow
 ``auto`` was tuned on the design part only; the held-out part was first run with ``auto`` once
 its design was frozen. ``--suite fresh`` is a third part of 12 variants (the bench's
 imperfections among them), fixed before ``auto``'s later changes, which were chosen on the first
-two parts; ``--suite suite`` runs all three.
+two parts; ``--suite fourth`` (tenth session) and ``--suite fifth`` (eleventh: limits among
+them) were each fixed before ``auto`` was run on them; ``--suite suite`` runs all five parts.
 
 For every problem and every optimiser (registered names, or ``tpe``: Optuna's TPE sampler at
 its defaults, a benchmark-only peer), runs ``--runs``
@@ -16,6 +17,9 @@ independent seeded runs at each budget (a separate run per budget: ``auto`` plan
 from the budget) and prints the worst and median gap ``J / J_best − 1``, how many runs lie
 within 0.1 % and 0.01 % of ``J_best`` and how many beyond 5 % (far off). Run seeds are
 ``SeedSequence(--seed).spawn(--runs)``, the seeds ``drivetune tune --seed`` gives its runs.
+Every problem is scored as the service's runs score it (:func:`study_objective`): under its
+``"limits"``, feasibility first, and the gaps are of the ranking value (an infeasible run's
+``offset + violation`` lies above every feasible J: a gap beyond 100 %).
 
 ``J_best`` is the best J known for the problem: the lowest of a set of long reference runs
 (``cmaes`` and ``de`` at ``--reference-budget`` evaluations, several seeds) and of every run of
@@ -372,15 +376,98 @@ when every problem of the first three parts had been seen by some version of ``a
 shaft damping, a torque limit, other weights of eq. (23), a quantised and noisy speed on
 Structure 1, and a worst-case scenario set. ``auto`` is judged on it, never tuned on it."""
 
+FIFTH: dict[str, tuple[str, dict[str, Any]]] = {
+    "s1-shaft-limit": (
+        "Structure 1, shaft torque peak at most 2.5 p.u.",
+        {"structure": 1, "limits": {"shaft_torque_peak": 2.5}},
+    ),
+    "s3-settling-limit": (
+        "Structure 3, 2 % settling time at most 0.6 s",
+        {"structure": 3, "limits": {"settling_time": 0.6}},
+    ),
+    "s2-damping-limit": (
+        "Structure 2, closed-loop damping ratio at least 0.4",
+        {"structure": 2, "limits": {"min_damping": 0.4}},
+    ),
+    "s1-torque-peak": (
+        "Structure 1, motor torque peak at most 2.5 p.u., no overshoot",
+        {"structure": 1, "limits": {"torque_peak": 2.5, "overshoot": 0.0}},
+    ),
+    "s3-transport-shaft-limit": (
+        "Structure 3, transport delay, shaft torque peak at most 2 p.u.",
+        {"structure": 3, "delay": "transport", "limits": {"shaft_torque_peak": 2.0}},
+    ),
+    "s2-time-at-limit": (
+        "Structure 2, at most 5 ms with the torque at its limit",
+        {"structure": 2, "limits": {"time_at_torque_limit": 0.005}},
+    ),
+    "s1-scenario-cvar": (
+        "Structure 1, CVaR at 0.75 of a scenario set (inertia 1-4 x T2n; Tc 0.002, 0.0032 s)",
+        {
+            "structure": 1,
+            "scenarios": {
+                "inertia": [1.0, 2.0, 3.0, 4.0],
+                "plant.Tc": [0.002, 0.0032],
+                "aggregate": "cvar",
+                "cvar_level": 0.75,
+            },
+        },
+    ),
+    "s3-scenario-friction": (
+        "Structure 3, the mean over Coulomb (c1 0, 0.02) and viscous (b1 0, 0.01 p.u.) friction",
+        {
+            "structure": 3,
+            "scenarios": {"plant.c1": [0.0, 0.02], "plant.b1": [0.0, 0.01], "aggregate": "mean"},
+        },
+    ),
+    "s2-viscous-damped": (
+        "Structure 2, viscous friction (b1 0.02, b2 0.01 p.u.), shaft damping Dc 0.01 p.u.",
+        {"structure": 2, "plant": {"b1": 0.02, "b2": 0.01, "Dc": 0.01}},
+    ),
+    "s3-lag-encoder": (
+        "Structure 3 (lag), 20,000-pulse encoder (rated 157 rad/s), two samples of delay",
+        {
+            "structure": 3,
+            "delay": "lag",
+            "scenario": {"encoder_pulses": 20000, "rated_speed": 157.0, "delay_samples": 2},
+        },
+    ),
+    "s2-squared-damping": (
+        "Structure 2, squared errors, closed-loop damping ratio at least 0.2",
+        {"structure": 2, "error": "squared", "limits": {"min_damping": 0.2}},
+    ),
+    "s1-heavy-long-noise": (
+        "Structure 1, heavy drive (T1 0.3 s, T2n 0.8 s), 3 s horizon, load at 1.5 s, noise "
+        "sigma 0.003 p.u.",
+        {
+            "structure": 1,
+            "plant": {"T1": 0.3, "T2n": 0.8},
+            "scenario": {"horizon": 3.0, "load_time": 1.5, "noise_sigma": 0.003},
+        },
+    ),
+    "s3-scenario-worst-inertia": (
+        "Structure 3, the worst of a scenario set (inertia 1, 2, 3.6, 5 x T2n)",
+        {"structure": 3, "scenarios": {"inertia": [1.0, 2.0, 3.6, 5.0], "aggregate": "worst"}},
+    ),
+}
+"""A fifth part, fixed (and committed) in the eleventh session before ``auto`` was run on it,
+when the benchmark first scored limits (before, it scored every problem unconstrained): seven
+variants with limits — each active, the unconstrained optimum of plain CMA-ES at 1000
+evaluations violating it (shaft and motor torque peaks, settling time, damping, time at the
+torque limit; checked when the part was chosen) — CVaR and mean scenario sets, a second
+worst-case set, viscous friction with damping, a lag with an encoder and two samples of delay,
+a heavy noisy drive on a long horizon. ``auto`` is judged on it, never tuned on it."""
+
 SUITES: dict[str, dict[str, tuple[str, dict[str, Any]]]] = {
     "paper": PAPER,
     "design": DESIGN,
     "held-out": HELD_OUT,
     "fresh": FRESH,
     "fourth": FOURTH,
-    "suite": {**DESIGN, **HELD_OUT, **FRESH, **FOURTH},
+    "fifth": FIFTH,
+    "suite": {**DESIGN, **HELD_OUT, **FRESH, **FOURTH, **FIFTH},
 }
-"""``--suite``: the paper's problems, one part of the held-out suite, or all four."""
+"""``--suite``: the paper's problems, one part of the held-out suite, or all five."""
 
 REFERENCE = (("cmaes", (0, 1, 2)), ("de", (0, 1)))
 """Long reference runs per problem: optimiser and the seeds of ``default_rng(seed)``."""
