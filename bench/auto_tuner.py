@@ -8,8 +8,9 @@ bandwidths, noise on the measured speed, squared errors, other scenarios, narrow
 ``auto`` was tuned on the design part only; the held-out part was first run with ``auto`` once
 its design was frozen. ``--suite fresh`` is a third part of 12 variants (the bench's
 imperfections among them), fixed before ``auto``'s later changes, which were chosen on the first
-two parts; ``--suite fourth`` (tenth session) and ``--suite fifth`` (eleventh: limits among
-them) were each fixed before ``auto`` was run on them; ``--suite suite`` runs all five parts.
+two parts; ``--suite fourth`` (tenth session), ``--suite fifth`` (eleventh: limits among them)
+and ``--suite sixth`` (eleventh: all with limits) were each fixed before ``auto`` was run on
+them; ``--suite suite`` runs all six parts.
 
 For every problem and every optimiser (registered names, or ``tpe``: Optuna's TPE sampler at
 its defaults, a benchmark-only peer), runs ``--runs``
@@ -458,6 +459,87 @@ torque limit; checked when the part was chosen) — CVaR and mean scenario sets,
 worst-case set, viscous friction with damping, a lag with an encoder and two samples of delay,
 a heavy noisy drive on a long horizon. ``auto`` is judged on it, never tuned on it."""
 
+_NARROW_S1 = {"kp": [10, 25], "ki": [100, 200], "k1": [0, 0.3], "k4": [-0.01, 0.01]}
+"""``s1-narrow``'s box."""
+
+SIXTH: dict[str, tuple[str, dict[str, Any]]] = {
+    "s2-shaft-limit-heavy": (
+        "Structure 2, heavy drive (T1 0.3 s, T2n 0.8 s), shaft torque peak at most 2.5 p.u.",
+        {"structure": 2, "plant": {"T1": 0.3, "T2n": 0.8}, "limits": {"shaft_torque_peak": 2.5}},
+    ),
+    "s3-lag-torque-limit": (
+        "Structure 3 (lag), motor torque peak at most 2.2 p.u.",
+        {"structure": 3, "delay": "lag", "limits": {"torque_peak": 2.2}},
+    ),
+    "s1-damping-limit": (
+        "Structure 1, closed-loop damping ratio at least 0.42",
+        {"structure": 1, "limits": {"min_damping": 0.42}},
+    ),
+    "s2-noise-shaft-limit": (
+        "Structure 2, noise sigma 0.005 p.u., shaft torque peak at most 2.8 p.u.",
+        {
+            "structure": 2,
+            "scenario": {"noise_sigma": 0.005},
+            "limits": {"shaft_torque_peak": 2.8},
+        },
+    ),
+    "s3-squared-shaft-limit": (
+        "Structure 3, squared errors, shaft torque peak at most 1.4 p.u.",
+        {"structure": 3, "error": "squared", "limits": {"shaft_torque_peak": 1.4}},
+    ),
+    "s1-scenario-shaft-limit": (
+        "Structure 1, the mean of a scenario set (inertia 1, 3.6 x T2n; Tc 0.0026, 0.0039 s), "
+        "shaft torque peak at most 3 p.u. in every scenario",
+        {
+            "structure": 1,
+            "scenarios": {"inertia": [1.0, 3.6], "plant.Tc": [0.0026, 0.0039], "aggregate": "mean"},
+            "limits": {"shaft_torque_peak": 3.0},
+        },
+    ),
+    "s2-light-settling-limit": (
+        "Structure 2, light drive (T1 0.1 s, T2n 0.15 s, Tc 0.0015 s), settling time at most "
+        "0.33 s",
+        {
+            "structure": 2,
+            "plant": {"T1": 0.1, "T2n": 0.15, "Tc": 0.0015},
+            "limits": {"settling_time": 0.33},
+        },
+    ),
+    "s3-wide-time-at-limit": (
+        "Structure 3, wide box (kp 0-60, ki 0-600, k1 ±1, k7 ±0.02, td 0.001-0.4), at most "
+        "20 ms with the torque at its limit",
+        {
+            "structure": 3,
+            "bounds": {**_WIDE, "k7": [-0.02, 0.02], "td": [0.001, 0.4]},
+            "limits": {"time_at_torque_limit": 0.02},
+        },
+    ),
+    "s1-friction-torque-limit": (
+        "Structure 1, Coulomb and viscous friction on the motor (c1 0.02, b1 0.01 p.u.), motor "
+        "torque peak at most 2 p.u.",
+        {"structure": 1, "plant": {"c1": 0.02, "b1": 0.01}, "limits": {"torque_peak": 2.0}},
+    ),
+    "s2-shaft-damping-limits": (
+        "Structure 2, shaft torque peak at most 3.2 p.u. and damping ratio at least 0.25",
+        {"structure": 2, "limits": {"shaft_torque_peak": 3.2, "min_damping": 0.25}},
+    ),
+    "s3-transport-damping-limit": (
+        "Structure 3, transport delay, closed-loop damping ratio at least 0.03",
+        {"structure": 3, "delay": "transport", "limits": {"min_damping": 0.03}},
+    ),
+    "s1-narrow-shaft-limit": (
+        "Structure 1, narrow box (kp 10-25, ki 100-200, k1 0-0.3, k4 ±0.01), shaft torque peak "
+        "at most 3.2 p.u.",
+        {"structure": 1, "bounds": _NARROW_S1, "limits": {"shaft_torque_peak": 3.2}},
+    ),
+}
+"""A sixth part, all with limits, fixed (and committed) in the eleventh session right after the
+fifth part's first run had shown ``auto`` behind plain CMA-ES on every cell with limits, and
+before any change for limits was designed or measured: ``auto``'s handling of limits is chosen
+on the fifth part and judged on this one. Every limit is active (plain CMA-ES's unconstrained
+optimum at 1000 evaluations violates it; checked when the part was chosen) and feasible (plain
+CMA-ES under the limits found feasible gains at 1000 evaluations)."""
+
 SUITES: dict[str, dict[str, tuple[str, dict[str, Any]]]] = {
     "paper": PAPER,
     "design": DESIGN,
@@ -465,9 +547,10 @@ SUITES: dict[str, dict[str, tuple[str, dict[str, Any]]]] = {
     "fresh": FRESH,
     "fourth": FOURTH,
     "fifth": FIFTH,
-    "suite": {**DESIGN, **HELD_OUT, **FRESH, **FOURTH, **FIFTH},
+    "sixth": SIXTH,
+    "suite": {**DESIGN, **HELD_OUT, **FRESH, **FOURTH, **FIFTH, **SIXTH},
 }
-"""``--suite``: the paper's problems, one part of the held-out suite, or all five."""
+"""``--suite``: the paper's problems, one part of the held-out suite, or all six."""
 
 REFERENCE = (("cmaes", (0, 1, 2)), ("de", (0, 1)))
 """Long reference runs per problem: optimiser and the seeds of ``default_rng(seed)``."""
