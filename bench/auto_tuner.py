@@ -523,9 +523,9 @@ SIXTH: dict[str, tuple[str, dict[str, Any]]] = {
         "Structure 2, shaft torque peak at most 3.2 p.u. and damping ratio at least 0.25",
         {"structure": 2, "limits": {"shaft_torque_peak": 3.2, "min_damping": 0.25}},
     ),
-    "s3-transport-damping-limit": (
-        "Structure 3, transport delay, closed-loop damping ratio at least 0.03",
-        {"structure": 3, "delay": "transport", "limits": {"min_damping": 0.03}},
+    "s3-transport-settling-limit": (
+        "Structure 3, transport delay, settling time at most 0.6 s",
+        {"structure": 3, "delay": "transport", "limits": {"settling_time": 0.6}},
     ),
     "s1-narrow-shaft-limit": (
         "Structure 1, narrow box (kp 10-25, ki 100-200, k1 0-0.3, k4 ±0.01), shaft torque peak "
@@ -538,7 +538,10 @@ fifth part's first run had shown ``auto`` behind plain CMA-ES on every cell with
 before any change for limits was designed or measured: ``auto``'s handling of limits is chosen
 on the fifth part and judged on this one. Every limit is active (plain CMA-ES's unconstrained
 optimum at 1000 evaluations violates it; checked when the part was chosen) and feasible (plain
-CMA-ES under the limits found feasible gains at 1000 evaluations)."""
+CMA-ES under the limits found feasible gains at 1000 evaluations). A damping limit with the
+transport delay was replaced, before any of its results were read, by a settling-time limit: the
+damping ratio of that loop (its eigenvalues with the delay's states) costs about 0.1 s per
+candidate on this host, 1-2 hours for the part."""
 
 SUITES: dict[str, dict[str, tuple[str, dict[str, Any]]]] = {
     "paper": PAPER,
