@@ -58,7 +58,7 @@ from drivetune.engine.problem import Problem
 from drivetune.identify import step_with_prbs
 from drivetune.jobs.bench_twin import Limits, ModelTwin, Prediction, Twin, gate
 from drivetune.jobs.models import TERMINAL_TRIAL_STATUSES, TrialKind, TrialStatus
-from drivetune.optimizers import Budget, Constrained, minimize
+from drivetune.optimizers import Budget, Constrained, WithLimits, minimize
 
 MODEL_BUDGET = 3_000
 """Evaluations of the model's ``auto`` tuning at creation, by default
@@ -197,9 +197,7 @@ def _model_state(
     return {"model_optimum": gains, "model_J": J, "model_nfev": nfev, "budget": budget}
 
 
-def gated_objective(
-    problem: Problem, experiment: Mapping[str, Any], limits: Limits
-) -> Callable[[np.ndarray], Constrained]:
+def gated_objective(problem: Problem, experiment: Mapping[str, Any], limits: Limits) -> WithLimits:
     """The model's J under the gate's limits: ``Constrained`` scores whose violation is the
     relative excess of the model twin's predicted peaks on ``experiment`` (both inertias, as
     :func:`~drivetune.jobs.bench_twin.gate` judges them) over ``limits``; a diverging response
@@ -218,7 +216,7 @@ def gated_objective(
             violation[i] = excess if np.isfinite(excess) and np.isfinite(predicted.J) else offset
         return Constrained(problem.batch_objective(X), violation, offset)
 
-    return objective
+    return WithLimits(objective)
 
 
 def identification_experiment(experiment: Mapping[str, Any], seed: int) -> dict[str, Any]:

@@ -86,7 +86,8 @@ def chunked_objective(
     -------
     callable
         ``(n, d) -> (n,)``, bitwise equal to ``problem.batch_objective`` (with limits, the
-        ``Constrained`` scores of ``problem.evaluate``).
+        ``Constrained`` scores of ``problem.evaluate``, and the function declared
+        :class:`~drivetune.optimizers.WithLimits`).
 
     Raises
     ------
@@ -94,7 +95,7 @@ def chunked_objective(
         From the returned function, when ``should_stop`` answered True (before a chunk).
     """
     from drivetune.engine.objectives import score_objectives, to_minimised
-    from drivetune.optimizers import Constrained, MultiObjective
+    from drivetune.optimizers import Constrained, MultiObjective, WithLimits
 
     size = chunk_candidates(problem, threads=threads) if chunk is None else chunk
     names = problem.objectives
@@ -128,4 +129,6 @@ def chunked_objective(
             return scores
         return Constrained(scores, violation, 2.0 * problem.penalty + 1.0)
 
+    if problem.limits is not None and not names:
+        return WithLimits(objective)  # declared: an optimiser may plan on it (``auto``)
     return objective

@@ -26,6 +26,7 @@ from drivetune.optimizers.driver import (
     MultiObjective,
     OptimizationResult,
     Progress,
+    WithLimits,
 )
 from drivetune.optimizers.errors import OptimizerError
 from drivetune.optimizers.plugins import ENTRY_POINT_GROUP, Optimizer
@@ -45,6 +46,7 @@ __all__ = [
     "load_plugins",
     "Budget",
     "Constrained",
+    "WithLimits",
     "MultiObjective",
     "Progress",
     "OptimizationResult",

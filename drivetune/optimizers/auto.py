@@ -50,6 +50,26 @@ The small-budget mode runs no check: its polish already scores a trial point alo
 staircase costs it one evaluation per rejected trial, and on the encoder problem at 100
 evaluations the check cost more than it saved (median gap 0.69 % with it, 0.67 % without).
 
+**Under limits** (the objective returns ``Constrained`` scores) the ranking value jumps at the
+feasibility boundary (J inside, ``offset + violation`` beyond it), and an active limit's
+optimum lies on it: forward differences straddling it mislead L-BFGS-B, and its line searches
+creep along the boundary. So above the small budgets no polish runs again once the strategy's
+last generation before it held an infeasible candidate (the strategy straddles a limit), or
+once a polish has scored an infeasible point while the best point is feasible (it reached
+one); the rest of the budget is the strategy's. A limit that stays away from the best point and
+from the polish changes nothing. At small budgets, an objective that declares its limits
+(:class:`~drivetune.optimizers.driver.WithLimits`, as the service's do) runs plain IPOP CMA-ES
+with no TPE start and no polish; one that only returns ``Constrained`` scores shows them in its
+first batch, after the small-budget mode has started, which then runs as planned. Measured on
+the suite's fifth part (``bench/auto_tuner.py --suite fifth``: seven problems with active limits,
+12 runs, against plain CMA-ES at the same seeds): with the polish as it was, ``auto``'s median
+at 300 evaluations was 1.6-7 times plain CMA-ES's (``s1-shaft-limit`` 2.07 % against 0.50 %) and
+at 1000 up to 40 times; with the two rules all 14 cells at 300 and 1000 met their targets, as
+with no polish at all under limits, where the rule on the polish alone met 4 and the rule on
+the generation alone 10. At 100 evaluations the TPE start and its polish lowered
+the median on four of the seven but left far-off and infeasible runs: no cell's targets met,
+plain CMA-ES's three.
+
 The polish draws nothing from ``run.rng`` and tells the strategy nothing, so above the small
 budgets the evolution strategy's batches inside ``auto`` are plain CMA-ES's, generation for
 generation, with the polish's batches in between. A request whose batch the budget truncates
@@ -225,6 +245,8 @@ class _Evolution:
         self.strategy = self._new_strategy()
         self.spread = np.ones(run.dim)
         """Standard deviation per coordinate of the last generation (normalised box)."""
+        self.at_limits = False
+        """Whether the last generation held an infeasible candidate (under limits)."""
 
     def _new_strategy(self) -> CMA:
         config = self.config
@@ -246,6 +268,7 @@ class _Evolution:
             unit = np.array([strategy.ask() for _ in range(strategy.population_size)])
             scores = run.evaluate(cmaes.to_box(run, unit))
             self.spread = unit.std(axis=0)
+            self.at_limits = bool((scores[np.isfinite(scores)] >= run.feasible_below).any())
             if not run.end_iteration():
                 return False
             strategy.tell([(u, float(f)) for u, f in zip(unit, scores, strict=True)])
@@ -273,6 +296,13 @@ class _Stalled(Exception):  # not an error: the polish gives the budget back
 
 class _NotSmooth(Exception):  # not an error: no polish runs again
     """Raised from inside L-BFGS-B when the smoothness check finds J not smooth at its step."""
+
+
+def _scored(run: RunState, points: np.ndarray) -> np.ndarray:
+    values = score_or_unwind(run, cmaes.to_box(run, points))
+    if run.best_f < run.feasible_below and (values >= run.feasible_below).any():
+        raise _NotSmooth
+    return values
 
 
 Outcome = Literal["over", "ended", "not smooth"]
@@ -334,7 +364,7 @@ def _smooth_along(
     """The smoothness check of the first polish (:func:`smoothness_mismatch`, one batch)."""
 
     def score(points: np.ndarray) -> np.ndarray:
-        return score_or_unwind(run, cmaes.to_box(run, points))
+        return _scored(run, points)
 
     mismatch = smoothness_mismatch(score, u, value, gradient, config.smoothness_step)
     return mismatch <= config.smoothness_limit
@@ -371,13 +401,13 @@ def _polish(run: RunState, config: Config, plan: _Polish) -> Outcome:
         u = np.clip(scale * v, 0.0, 1.0)
         points, steps = difference_points(u, h)
         if plan.lazy and len(bests) > 1:  # the first request is the start, not a trial
-            value = score_or_unwind(run, cmaes.to_box(run, points[:1]))
+            value = _scored(run, points[:1])
             if value[0] > bests[-1]:  # a rejected trial: its gradient would not be used
                 record(float(value[0]))
                 return float(value[0]), gradient
-            f = np.concatenate([value, score_or_unwind(run, cmaes.to_box(run, points[1:]))])
+            f = np.concatenate([value, _scored(run, points[1:])])
         else:
-            f = score_or_unwind(run, cmaes.to_box(run, points))
+            f = _scored(run, points)
         differences = f[1:] - f[0]
         if plan.check and len(bests) == 1:  # the first request
             if not _smooth_along(run, config, u, float(f[0]), differences / steps):
@@ -449,9 +479,10 @@ def search(run: RunState, config: Config) -> None:
     point, as long as it keeps pace: once a polish has lowered J by less per evaluation than
     ``polish_pace`` times the stretch before it did (a rugged or staircase landscape, where
     forward differences mislead L-BFGS-B), the rest of the budget is the strategy's; so it is
-    when the first polish's smoothness check finds J not smooth at the polish's step.
+    when the first polish's smoothness check finds J not smooth at the polish's step, and
+    above the small budgets under limits, where no polish runs.
     """
-    small = run.budget.max_evals <= config.small_budget_per_dim * run.dim
+    small = run.budget.max_evals <= config.small_budget_per_dim * run.dim and not run.constrained
     if small:
         spread = _tpe_start(run, config, int(config.small_global_fraction * run.remaining))
         if spread is None:
@@ -467,6 +498,8 @@ def search(run: RunState, config: Config) -> None:
     polish_again = True
     check = config.smoothness_step > 0.0 and not small
     while True:
+        if run.constrained and not small and evolution.at_limits:  # module docstring
+            polish_again = False
         if polish_again and run.best_f < polished and run.remaining >= run.dim + 1:
             plan = _Polish(np.ones(run.dim), lazy=False, check=check)
             if small:

@@ -19,7 +19,10 @@ tells it whether to go on. The :class:`RunState` (named apart from the stored
   violation — by handing the algorithm the ranking value ``f`` (feasible) or
   ``offset + violation`` (infeasible), with ``offset`` above every feasible ``f``. So every
   algorithm handles limits with no code of its own; the result reports the best candidate's own
-  ``f``, its violation, and "no feasible gains found" when none was feasible;
+  ``f``, its violation, and "no feasible gains found" when none was feasible. An objective
+  wrapped in :class:`WithLimits` declares its limits before its first batch
+  (:attr:`RunState.constrained` is then True from the start), for an algorithm that plans its
+  phases on them (``auto``);
 - assembly of the :class:`OptimizationResult`;
 - several objectives: an objective may return :class:`MultiObjective` scores (``(n, m)``
   values, a violation per candidate and the hypervolume's reference point); a multi-objective
@@ -48,6 +51,7 @@ from drivetune.optimizers.front import FrontArchive, hypervolume, recommended_in
 __all__ = [
     "Budget",
     "Constrained",
+    "WithLimits",
     "MultiObjective",
     "Progress",
     "OptimizationResult",
@@ -105,6 +109,18 @@ class MultiObjective:
 
 Objective = Callable[[np.ndarray], "np.ndarray | Constrained | MultiObjective"]
 """``objective(X: (n, d) float64) -> (n,) float64`` (or :class:`Constrained`), minimised."""
+
+
+class WithLimits:
+    """An objective that returns :class:`Constrained` scores, declared as such: the run knows
+    of its limits before its first batch (:attr:`RunState.constrained`)."""
+
+    def __init__(self, objective: Objective) -> None:
+        self.objective = objective
+
+    def __call__(self, X: np.ndarray) -> np.ndarray | Constrained | MultiObjective:
+        return self.objective(X)
+
 
 BoundsLike = Sequence[tuple[float, float]] | np.ndarray
 """A sequence of ``(lo, hi)`` pairs or an array of shape ``(d, 2)``."""
@@ -325,10 +341,19 @@ class RunState:
         self._best_objective = np.inf
         self._best_violation = 0.0
         self._constrained = False
+        self.feasible_below = np.inf
+        """Ranking values below this are feasible: the objective's offset under limits (an
+        infeasible candidate ranks as ``offset + violation``), infinite without limits."""
         self.history: list[tuple[int, int, float]] = []
         self._stop_message: str | None = None
         self._front: FrontArchive | None = None
         self._reference: np.ndarray | None = None
+
+    @property
+    def constrained(self) -> bool:
+        """Whether the objective has limits: declared (:class:`WithLimits`) or seen (it has
+        returned :class:`Constrained` scores)."""
+        return self._constrained or isinstance(self._objective, WithLimits)
 
     @property
     def dim(self) -> int:
@@ -402,6 +427,7 @@ class RunState:
         raw = self._objective(batch)
         if isinstance(raw, Constrained):
             self._constrained = True
+            self.feasible_below = float(raw.offset)
             objective = _checked_scores(raw.f, k, X, "objective")
             violation = _checked_scores(raw.violation, k, X, "objective.violation")
             if np.any(violation < 0.0) or np.any(objective >= raw.offset):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from drivetune.engine import Problem
-from drivetune.optimizers import Budget, minimize
+from drivetune.optimizers import Budget, Constrained, WithLimits, minimize
 
 from .helpers import BOX, Recorder, wall_objective
 
@@ -48,6 +48,80 @@ def test_the_evolution_phase_is_plain_cmaes_generation_for_generation() -> None:
         np.testing.assert_array_equal(ours, theirs)
     spent = sum(b.shape[0] for b in auto.batches[:first_polish])
     assert 0.3 * 600 - 8 < spent <= 0.3 * 600 + 8  # global_fraction of the budget
+
+
+LIMIT = 5.0
+"""An active limit on the wall objective: ``x0 <= 5`` (its minimum, unconstrained, is at 7)."""
+
+
+def _limited_wall(X: np.ndarray) -> Constrained:
+    return Constrained(wall_objective(X), np.maximum(X[:, 0] - LIMIT, 0.0), 10.0)
+
+
+def test_a_first_phase_ending_astride_a_limit_leaves_auto_plain_cmaes() -> None:
+    """The ranking jumps at the feasibility boundary, where an active limit's optimum lies:
+    when the strategy's last generation before the polish straddles it, no polish runs and
+    every batch is plain CMA-ES's."""
+    budget = 624  # its first phase ends on a generation with an infeasible candidate (asserted)
+    result, auto = run(_limited_wall, BOX, budget)
+    plain = Recorder(_limited_wall, BOX)
+    expected = minimize("cmaes", plain, BOX, budget=Budget(budget), rng=np.random.default_rng(2))
+    first_phase = np.cumsum([b.shape[0] for b in plain.batches]) <= int(0.3 * budget)
+    last = plain.batches[int(first_phase.sum()) - 1]
+    assert (last[:, 0] > LIMIT).any() and (last[:, 0] <= LIMIT).any()
+    assert len(auto.batches) == len(plain.batches)
+    for ours, theirs in zip(auto.batches, plain.batches, strict=True):
+        np.testing.assert_array_equal(ours, theirs)
+    assert result.fun == expected.fun and result.feasible
+
+
+def test_a_limit_away_from_the_optimum_leaves_every_batch_as_without_it() -> None:
+    def inactive(X: np.ndarray) -> Constrained:
+        return Constrained(wall_objective(X), np.maximum(X[:, 0] - 100.0, 0.0), 10.0)
+
+    _, limited = run(inactive, BOX, 600)
+    _, free = run(wall_objective, BOX, 600)
+    assert len(limited.batches) == len(free.batches)
+    for ours, theirs in zip(limited.batches, free.batches, strict=True):
+        np.testing.assert_array_equal(ours, theirs)
+
+
+def test_a_polish_that_reaches_a_limit_is_not_run_again() -> None:
+    """A limit CMA-ES's first phase does not reach (a sliver at the optimum's wall): the first
+    polish runs, scores an infeasible point near the wall, and is the only one."""
+    sliver = BOX[0, 1] - 1e-3 * (BOX[0, 1] - BOX[0, 0])
+
+    def at_the_wall(X: np.ndarray) -> Constrained:
+        return Constrained(wall_objective(X), np.maximum(X[:, 0] - sliver, 0.0), 10.0)
+
+    result, limited = run(at_the_wall, BOX, 600)
+    width = BOX[:, 1] - BOX[:, 0]
+    polish = [i for i, b in enumerate(limited.batches) if _is_difference_batch(b, width)]
+    assert polish, "the first polish ran"
+    infeasible = [i for i, b in enumerate(limited.batches) if (b[:, 0] > sliver).any()]
+    assert infeasible and min(infeasible) >= polish[0] - 1
+    after = [i for i in polish if i > max(j for j in infeasible if j <= polish[-1])]
+    assert not after, "no polish request after the one that reached the limit"
+    assert result.feasible and result.nfev == 600
+
+
+def test_declared_limits_make_auto_plain_cmaes_at_small_budgets_too() -> None:
+    auto = Recorder(_limited_wall, BOX)
+    minimize("auto", WithLimits(auto), BOX, budget=Budget(SMALL), rng=np.random.default_rng(2))
+    plain = Recorder(_limited_wall, BOX)
+    minimize("cmaes", plain, BOX, budget=Budget(SMALL), rng=np.random.default_rng(2))
+    assert len(auto.batches) == len(plain.batches)
+    for ours, theirs in zip(auto.batches, plain.batches, strict=True):
+        np.testing.assert_array_equal(ours, theirs)
+
+
+def test_limits_seen_only_in_the_scores_leave_the_small_budget_mode_planned() -> None:
+    """Undeclared, limits show in the first batch, after the small-budget mode has started:
+    its TPE phase and polish run."""
+    _, auto = run(_limited_wall, BOX, SMALL)
+    width = BOX[:, 1] - BOX[:, 0]
+    assert auto.batches[0].shape[0] == 8 and auto.batches[1].shape[0] == 1  # TPE's
+    assert any(_is_difference_batch(b, width) for b in auto.batches)
 
 
 def test_the_polish_sends_forward_difference_batches_and_lands_on_the_wall() -> None:
