@@ -543,15 +543,20 @@ transport delay was replaced, before any of its results were read, by a settling
 damping ratio of that loop (its eigenvalues with the delay's states) costs about 0.1 s per
 candidate on this host, 1-2 hours for the part."""
 
-SUITES: dict[str, dict[str, tuple[str, dict[str, Any]]]] = {
-    "paper": PAPER,
+PARTS: dict[str, dict[str, tuple[str, dict[str, Any]]]] = {
     "design": DESIGN,
     "held-out": HELD_OUT,
     "fresh": FRESH,
     "fourth": FOURTH,
     "fifth": FIFTH,
     "sixth": SIXTH,
-    "suite": {**DESIGN, **HELD_OUT, **FRESH, **FOURTH, **FIFTH, **SIXTH},
+}
+"""The held-out suite's parts, in the order they were fixed."""
+
+SUITES: dict[str, dict[str, tuple[str, dict[str, Any]]]] = {
+    "paper": PAPER,
+    **PARTS,
+    "suite": {key: variant for part in PARTS.values() for key, variant in part.items()},
 }
 """``--suite``: the paper's problems, one part of the held-out suite, or all six."""
 

@@ -11,27 +11,21 @@ from bench.auto_tuner import (
     FOURTH,
     FRESH,
     HELD_OUT,
+    PARTS,
     SIXTH,
     SUITES,
     ranked_objective,
 )
 from drivetune.engine import Problem
 
-PARTS = {
-    "design": DESIGN,
-    "held-out": HELD_OUT,
-    "fresh": FRESH,
-    "fourth": FOURTH,
-    "fifth": FIFTH,
-    "sixth": SIXTH,
-}
 LATER = {"fresh": FRESH, "fourth": FOURTH, "fifth": FIFTH, "sixth": SIXTH}
 LIMITED = {k: data for part in (FIFTH, SIXTH) for k, (_, data) in part.items() if "limits" in data}
 
 
 def test_the_suite_is_its_six_disjoint_parts() -> None:
+    assert list(PARTS.values()) == [DESIGN, HELD_OUT, FRESH, FOURTH, FIFTH, SIXTH]
     keys = [key for part in PARTS.values() for key in part]
-    assert len(keys) == len(set(keys))
+    assert len(keys) == len(set(keys)) == len(SUITES["suite"]) == 67
     assert SUITES["suite"] == {**DESIGN, **HELD_OUT, **FRESH, **FOURTH, **FIFTH, **SIXTH}
     assert all(SUITES[name] is part for name, part in PARTS.items())
 
