@@ -1,8 +1,8 @@
 """What the recommended tuner's polish sees of J: the smoothness check's mismatch, and kinks.
 
 Two tables over the problems of the held-out suite (``bench/auto_tuner.py --suite suite``: its
-three first parts, 30 variants, when ``bench/results/landscape.txt`` was written; the fourth
-part, 12 more, was added after it):
+three first parts, 30 variants, when ``bench/results/landscape.txt`` was written; the later
+parts were added after it):
 
 1. **The smoothness check** (``drivetune.optimizers.auto.smoothness_mismatch``) at plain
    CMA-ES's best point after 30, 90 and 300 evaluations (seeds 0-3 of ``default_rng``), with
