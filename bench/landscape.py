@@ -2,7 +2,9 @@
 
 Two tables over the problems of the held-out suite (``bench/auto_tuner.py --suite suite``: its
 three first parts, 30 variants, when ``bench/results/landscape.txt`` was written; the later
-parts were added after it):
+parts were added after it; run again, it covers all of them). A problem with limits is scored
+by its ranking value (``bench.auto_tuner.ranked_objective``: J where feasible), so "J" below
+means that value:
 
 1. **The smoothness check** (``drivetune.optimizers.auto.smoothness_mismatch``) at plain
    CMA-ES's best point after 30, 90 and 300 evaluations (seeds 0-3 of ``default_rng``), with

@@ -156,8 +156,10 @@ def initial_state(
     the identification experiment, the model is tuned again (``budget`` more evaluations, its own
     generator from ``seed``) under the gate's limits on that experiment
     (:func:`gated_objective`), so a study whose limits the unconstrained optimum exceeds starts
-    from gains it can send; the first optimum and its refusal are kept as
+    from gains it can send when that tuning finds some (when it finds none, its best gains are
+    kept, and the gate refuses them as before); the first optimum and its refusal are kept as
     ``model_unconstrained``. An optimum the gate lets through is kept as it was, bit for bit.
+    ``model_limited`` says which happened (absent without ``experiment`` and ``limits``).
     """
     rng, _ = _seeds(seed)
     bounds = np.asarray(problem.bounds_array, dtype=np.float64)

@@ -56,8 +56,8 @@ optimum lies on it: forward differences straddling it mislead L-BFGS-B, and its 
 creep along the boundary. So above the small budgets no polish runs again once the strategy's
 last generation before it held an infeasible candidate (the strategy straddles a limit), or
 once a polish has scored an infeasible point while the best point is feasible (it reached
-one); the rest of the budget is the strategy's. A limit that stays away from the best point and
-from the polish changes nothing. At small budgets, an objective that declares its limits
+one); the rest of the budget is the strategy's. There a limit that stays away from the best
+point and from the polish changes nothing. At small budgets, an objective that declares its limits
 (:class:`~drivetune.optimizers.driver.WithLimits`, as the service's do) runs plain IPOP CMA-ES
 with no TPE start and no polish; one that only returns ``Constrained`` scores shows them in its
 first batch, after the small-budget mode has started, which then runs as planned. Measured on
@@ -282,12 +282,15 @@ class _Evolution:
 
 @dataclasses.dataclass(frozen=True)
 class _Polish:
-    """How one polish runs: its coordinates' scale, whether it scores trial points alone and
-    whether it checks that J is smooth (the run's first polish)."""
+    """How one polish runs: its coordinates' scale, whether it scores trial points alone,
+    whether it checks that J is smooth (the run's first polish) and whether it ends, with no
+    polish again, at its first infeasible point while the best point is feasible (above the
+    small budgets)."""
 
     scale: np.ndarray
     lazy: bool
     check: bool
+    ends_at_limits: bool
 
 
 class _Stalled(Exception):  # not an error: the polish gives the budget back
@@ -298,10 +301,12 @@ class _NotSmooth(Exception):  # not an error: no polish runs again
     """Raised from inside L-BFGS-B when the smoothness check finds J not smooth at its step."""
 
 
-def _scored(run: RunState, points: np.ndarray) -> np.ndarray:
+def _scored(run: RunState, plan: _Polish, points: np.ndarray) -> np.ndarray:
+    """The polish's batch scored; :class:`_NotSmooth` where ``plan`` ends it at a limit."""
     values = score_or_unwind(run, cmaes.to_box(run, points))
-    if run.best_f < run.feasible_below and (values >= run.feasible_below).any():
-        raise _NotSmooth
+    if plan.ends_at_limits and run.best_f < run.feasible_below:
+        if (values >= run.feasible_below).any():
+            raise _NotSmooth
     return values
 
 
@@ -359,12 +364,17 @@ def smoothness_mismatch(
 
 
 def _smooth_along(
-    run: RunState, config: Config, u: np.ndarray, value: float, gradient: np.ndarray
+    run: RunState,
+    config: Config,
+    plan: _Polish,
+    u: np.ndarray,
+    value: float,
+    gradient: np.ndarray,
 ) -> bool:
     """The smoothness check of the first polish (:func:`smoothness_mismatch`, one batch)."""
 
     def score(points: np.ndarray) -> np.ndarray:
-        return _scored(run, points)
+        return _scored(run, plan, points)
 
     mismatch = smoothness_mismatch(score, u, value, gradient, config.smoothness_step)
     return mismatch <= config.smoothness_limit
@@ -401,16 +411,16 @@ def _polish(run: RunState, config: Config, plan: _Polish) -> Outcome:
         u = np.clip(scale * v, 0.0, 1.0)
         points, steps = difference_points(u, h)
         if plan.lazy and len(bests) > 1:  # the first request is the start, not a trial
-            value = _scored(run, points[:1])
+            value = _scored(run, plan, points[:1])
             if value[0] > bests[-1]:  # a rejected trial: its gradient would not be used
                 record(float(value[0]))
                 return float(value[0]), gradient
-            f = np.concatenate([value, _scored(run, points[1:])])
+            f = np.concatenate([value, _scored(run, plan, points[1:])])
         else:
-            f = _scored(run, points)
+            f = _scored(run, plan, points)
         differences = f[1:] - f[0]
         if plan.check and len(bests) == 1:  # the first request
-            if not _smooth_along(run, config, u, float(f[0]), differences / steps):
+            if not _smooth_along(run, config, plan, u, float(f[0]), differences / steps):
                 raise _NotSmooth
         record(float(f.min()))
         gradient = scale * differences / steps
@@ -480,9 +490,11 @@ def search(run: RunState, config: Config) -> None:
     ``polish_pace`` times the stretch before it did (a rugged or staircase landscape, where
     forward differences mislead L-BFGS-B), the rest of the budget is the strategy's; so it is
     when the first polish's smoothness check finds J not smooth at the polish's step, and
-    above the small budgets under limits, where no polish runs.
+    under limits as the module docstring says (no polish once the strategy straddles a limit
+    or a polish reaches one; none at small budgets with declared limits).
     """
-    small = run.budget.max_evals <= config.small_budget_per_dim * run.dim and not run.constrained
+    small_budget = run.budget.max_evals <= config.small_budget_per_dim * run.dim
+    small = small_budget and not run.constrained  # declared limits: plain CMA-ES
     if small:
         spread = _tpe_start(run, config, int(config.small_global_fraction * run.remaining))
         if spread is None:
@@ -498,13 +510,13 @@ def search(run: RunState, config: Config) -> None:
     polish_again = True
     check = config.smoothness_step > 0.0 and not small
     while True:
-        if run.constrained and not small and evolution.at_limits:  # module docstring
-            polish_again = False
+        if run.constrained and not small and (small_budget or evolution.at_limits):
+            polish_again = False  # limits (module docstring)
         if polish_again and run.best_f < polished and run.remaining >= run.dim + 1:
-            plan = _Polish(np.ones(run.dim), lazy=False, check=check)
+            plan = _Polish(np.ones(run.dim), lazy=False, check=check, ends_at_limits=True)
             if small:
                 scale = np.maximum(evolution.spread, _SMALLEST_SCALE)
-                plan = _Polish(scale, lazy=True, check=check)
+                plan = _Polish(scale, lazy=True, check=check, ends_at_limits=False)
             started, before = run.nfev, run.best_f
             outcome = _polish(run, config, plan)
             if outcome == "over":

@@ -75,53 +75,67 @@ def test_a_first_phase_ending_astride_a_limit_leaves_auto_plain_cmaes() -> None:
     assert result.fun == expected.fun and result.feasible
 
 
-def test_a_limit_away_from_the_optimum_leaves_every_batch_as_without_it() -> None:
-    def inactive(X: np.ndarray) -> Constrained:
-        return Constrained(wall_objective(X), np.maximum(X[:, 0] - 100.0, 0.0), 10.0)
+def _inactive(X: np.ndarray) -> Constrained:
+    """A limit no candidate of ``BOX`` reaches (``x0 <= 100``)."""
+    return Constrained(wall_objective(X), np.maximum(X[:, 0] - 100.0, 0.0), 10.0)
 
-    _, limited = run(inactive, BOX, 600)
+
+def _ranked(objective):  # the same values as a plain objective: auto sees no limits
+    def ranked(X: np.ndarray) -> np.ndarray:
+        return np.asarray(objective(X).ranking())
+
+    return ranked
+
+
+def _same_batches(ours: Recorder, theirs: Recorder) -> None:
+    assert len(ours.batches) == len(theirs.batches)
+    for a, b in zip(ours.batches, theirs.batches, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_a_limit_away_from_the_optimum_leaves_every_batch_as_without_it() -> None:
+    _, limited = run(_inactive, BOX, 600)
     _, free = run(wall_objective, BOX, 600)
-    assert len(limited.batches) == len(free.batches)
-    for ours, theirs in zip(limited.batches, free.batches, strict=True):
-        np.testing.assert_array_equal(ours, theirs)
+    _same_batches(limited, free)
 
 
 def test_a_polish_that_reaches_a_limit_is_not_run_again() -> None:
     """A limit CMA-ES's first phase does not reach (a sliver at the optimum's wall): the first
-    polish runs, scores an infeasible point near the wall, and is the only one."""
+    polish runs, scores an infeasible point near the wall, and no polish request follows."""
     sliver = BOX[0, 1] - 1e-3 * (BOX[0, 1] - BOX[0, 0])
 
     def at_the_wall(X: np.ndarray) -> Constrained:
         return Constrained(wall_objective(X), np.maximum(X[:, 0] - sliver, 0.0), 10.0)
 
     result, limited = run(at_the_wall, BOX, 600)
+    batches = limited.batches
     width = BOX[:, 1] - BOX[:, 0]
-    polish = [i for i, b in enumerate(limited.batches) if _is_difference_batch(b, width)]
+    polish = [i for i, b in enumerate(batches) if _is_difference_batch(b, width)]
     assert polish, "the first polish ran"
-    infeasible = [i for i, b in enumerate(limited.batches) if (b[:, 0] > sliver).any()]
-    assert infeasible and min(infeasible) >= polish[0] - 1
-    after = [i for i in polish if i > max(j for j in infeasible if j <= polish[-1])]
-    assert not after, "no polish request after the one that reached the limit"
+    assert (batches[polish[0] - 1][:, 0] <= sliver).all()  # the generation before: feasible
+    reached = next(i for i in range(polish[0], len(batches)) if (batches[i][:, 0] > sliver).any())
+    assert all(i <= reached for i in polish)  # no polish request after the one at the limit
     assert result.feasible and result.nfev == 600
 
 
-def test_declared_limits_make_auto_plain_cmaes_at_small_budgets_too() -> None:
-    auto = Recorder(_limited_wall, BOX)
+def test_declared_limits_make_auto_plain_cmaes_at_small_budgets() -> None:
+    """Declared (``WithLimits``), even a limit no candidate reaches: no TPE start, no polish."""
+    auto = Recorder(_inactive, BOX)
     minimize("auto", WithLimits(auto), BOX, budget=Budget(SMALL), rng=np.random.default_rng(2))
-    plain = Recorder(_limited_wall, BOX)
+    plain = Recorder(_inactive, BOX)
     minimize("cmaes", plain, BOX, budget=Budget(SMALL), rng=np.random.default_rng(2))
-    assert len(auto.batches) == len(plain.batches)
-    for ours, theirs in zip(auto.batches, plain.batches, strict=True):
-        np.testing.assert_array_equal(ours, theirs)
+    _same_batches(auto, plain)
 
 
-def test_limits_seen_only_in_the_scores_leave_the_small_budget_mode_planned() -> None:
-    """Undeclared, limits show in the first batch, after the small-budget mode has started:
-    its TPE phase and polish run."""
-    _, auto = run(_limited_wall, BOX, SMALL)
-    width = BOX[:, 1] - BOX[:, 0]
-    assert auto.batches[0].shape[0] == 8 and auto.batches[1].shape[0] == 1  # TPE's
-    assert any(_is_difference_batch(b, width) for b in auto.batches)
+def test_limits_seen_only_in_the_scores_leave_the_small_budget_mode_as_planned() -> None:
+    """Undeclared, limits show in the first batch, after the small-budget mode has started: it
+    runs batch for batch as on the same values without limits, its polish going on through
+    infeasible points."""
+    _, limited = run(_limited_wall, BOX, SMALL)
+    _, plain = run(_ranked(_limited_wall), BOX, SMALL)
+    start = _polish_start(plain.batches)
+    assert any((b[:, 0] > LIMIT).any() for b in plain.batches[start:])  # it reaches the limit
+    _same_batches(limited, plain)
 
 
 def test_the_polish_sends_forward_difference_batches_and_lands_on_the_wall() -> None:
