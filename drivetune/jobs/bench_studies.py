@@ -93,6 +93,19 @@ def parse_request(
         problem = Problem.from_dict(dict(body["problem"]))
     except EngineError as exc:
         raise InvalidJobArgument("problem." + exc.field, exc.detail) from None
+    if problem.limits is not None:  # the study's tuning and gate would silently ignore them
+        raise InvalidJobArgument(
+            "problem.limits",
+            "a bench study's limits are its own `limits` (torque_peak, shaft_torque_peak), "
+            "which the model's tuning, the twin's tuning and the gate all apply; the problem "
+            "takes none",
+        )
+    if problem.objectives:
+        raise InvalidJobArgument(
+            "problem.objectives",
+            "a bench study tunes the one bench objective; several objectives are for runs "
+            "(their Pareto fronts)",
+        )
     samples = budget * problem.scenario.steps * len(problem.inertia)
     if samples > max_model_samples:
         raise InvalidJobArgument(

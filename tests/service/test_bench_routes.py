@@ -202,6 +202,11 @@ def test_a_nan_in_the_traces_is_refused(client: TestClient) -> None:
     [
         ({"problem": {"structure": 4}}, "structure"),
         ({"problem": {"structure": 1, "plant": {"T1": -1}}}, "problem.plant.T1"),
+        ({"problem": {"structure": 1, "limits": {"overshoot": 2.0}}}, "problem.limits"),
+        (
+            {"problem": {"structure": 1, "objectives": ["J", "shaft_torque_peak"]}},
+            "problem.objectives",
+        ),
         ({"experiment": {**EXPERIMENT, "Ts": 0.5}}, "experiment"),
         ({"limits": {"torque_peak": 3.0}}, "shaft_torque_peak"),
         ({"max_experiments": 0}, "max_experiments"),
