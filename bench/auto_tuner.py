@@ -65,7 +65,7 @@ from typing import Any
 import numpy as np
 
 from drivetune.engine import Problem
-from drivetune.jobs.chunks import chunked_objective
+from drivetune.jobs.chunks import chunked_objective, ranking_offset
 from drivetune.optimizers import Budget, Constrained, minimize, parse_config_overrides
 from drivetune.optimizers.driver import Objective
 
@@ -634,7 +634,7 @@ def run_once(
     )
     if problem.limits is None or result.feasible:
         return float(result.fun)
-    return float(ranked_objective(problem)(result.x[None, :])[0])
+    return ranking_offset(problem) + result.violation
 
 
 Task = tuple[str, str, int, int, bool]

@@ -57,6 +57,7 @@ from drivetune.engine.parameters import sample_count
 from drivetune.engine.problem import Problem
 from drivetune.identify import step_with_prbs
 from drivetune.jobs.bench_twin import Limits, ModelTwin, Prediction, Twin, gate
+from drivetune.jobs.chunks import ranking_offset
 from drivetune.jobs.models import TERMINAL_TRIAL_STATUSES, TrialKind, TrialStatus
 from drivetune.optimizers import Budget, Constrained, WithLimits, minimize
 
@@ -205,7 +206,7 @@ def gated_objective(problem: Problem, experiment: Mapping[str, Any], limits: Lim
     :func:`~drivetune.jobs.bench_twin.gate` judges them) over ``limits``; a diverging response
     counts as far beyond them."""
     twin = ModelTwin(problem)
-    offset = 2.0 * problem.penalty + 1.0
+    offset = ranking_offset(problem)
 
     def objective(X: np.ndarray) -> Constrained:
         violation = np.empty(len(X))

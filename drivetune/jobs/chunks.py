@@ -55,6 +55,12 @@ def chunk_candidates(problem: Problem, *, threads: int, work: int = CHUNK_WORK) 
     return max(fits - fits % CHUNK_MULTIPLE, min(fits, CHUNK_MULTIPLE), 1)
 
 
+def ranking_offset(problem: Problem) -> float:
+    """The ``Constrained`` offset of ``problem``'s scores: ``2·penalty + 1``, above every J (J
+    never exceeds ``2·penalty``), so an infeasible candidate ranks as this plus its violation."""
+    return 2.0 * problem.penalty + 1.0
+
+
 def chunked_objective(
     problem: Problem,
     *,
@@ -127,7 +133,7 @@ def chunked_objective(
             return MultiObjective(scores, violation, reference)
         if problem.limits is None:
             return scores
-        return Constrained(scores, violation, 2.0 * problem.penalty + 1.0)
+        return Constrained(scores, violation, ranking_offset(problem))
 
     if problem.limits is not None and not names:
         return WithLimits(objective)  # declared: an optimiser may plan on it (``auto``)
