@@ -543,6 +543,84 @@ transport delay was replaced, before any of its results were read, by a settling
 damping ratio of that loop (its eigenvalues with the delay's states) costs about 0.1 s per
 candidate on this host, 1-2 hours for the part."""
 
+SEVENTH: dict[str, tuple[str, dict[str, Any]]] = {
+    "s1-light-damped": (
+        "Structure 1, light drive (T1 0.12 s, T2n 0.2 s), shaft damping Dc 0.01 p.u.",
+        {"structure": 1, "plant": {"T1": 0.12, "T2n": 0.2, "Dc": 0.01}},
+    ),
+    "s2-soft": ("Structure 2, soft shaft (Tc 0.008 s)", {"structure": 2, "plant": {"Tc": 0.008}}),
+    "s3-transport-soft": (
+        "Structure 3, transport delay, soft shaft (Tc 0.006 s)",
+        {"structure": 3, "delay": "transport", "plant": {"Tc": 0.006}},
+    ),
+    "s1-observer-fast-noise": (
+        "Structure 1, fast observer (omega 160, xi 0.8), noise sigma 0.004 p.u.",
+        {
+            "structure": 1,
+            "observer": {"omega": 160.0, "xi": 0.8},
+            "scenario": {"noise_sigma": 0.004},
+        },
+    ),
+    "s3-lag-squared": (
+        "Structure 3 (lag), squared errors",
+        {"structure": 3, "delay": "lag", "error": "squared"},
+    ),
+    "s2-squared-heavy": (
+        "Structure 2, squared errors, heavy drive (T1 0.3 s, T2n 0.7 s)",
+        {"structure": 2, "error": "squared", "plant": {"T1": 0.3, "T2n": 0.7}},
+    ),
+    "s2-scenario-mean-damping": (
+        "Structure 2, the mean of a scenario set (inertia 1, 3 x T2n; Dc 0, 0.02 p.u.)",
+        {
+            "structure": 2,
+            "scenarios": {"inertia": [1.0, 3.0], "plant.Dc": [0.0, 0.02], "aggregate": "mean"},
+        },
+    ),
+    "s3-transport-wide": (
+        "Structure 3, transport delay, wide box (kp 0-60, ki 0-600, k1 ±1, k7 ±0.02, td 0.001-0.4)",
+        {
+            "structure": 3,
+            "delay": "transport",
+            "bounds": {**_WIDE, "k7": [-0.02, 0.02], "td": [0.001, 0.4]},
+        },
+    ),
+    "s2-current-noise": (
+        "Structure 2, current loop (Ti 2 ms), noise sigma 0.003 p.u.",
+        {"structure": 2, "plant": {"Ti": 0.002}, "scenario": {"noise_sigma": 0.003}},
+    ),
+    "s1-long-load": (
+        "Structure 1, reference 0.5, load 0.8 p.u. at 1 s, 2.5 s horizon",
+        {"structure": 1, "scenario": {"wref": 0.5, "load": 0.8, "load_time": 1.0, "horizon": 2.5}},
+    ),
+    "s2-light-torque-limit": (
+        "Structure 2, light drive (T1 0.12 s, T2n 0.2 s), motor torque peak at most 2.4 p.u.",
+        {"structure": 2, "plant": {"T1": 0.12, "T2n": 0.2}, "limits": {"torque_peak": 2.4}},
+    ),
+    "s3-noise-shaft-limit": (
+        "Structure 3, noise sigma 0.004 p.u., shaft torque peak at most 2.6 p.u.",
+        {
+            "structure": 3,
+            "scenario": {"noise_sigma": 0.004},
+            "limits": {"shaft_torque_peak": 2.6},
+        },
+    ),
+    "s1-heavy-damping-limit": (
+        "Structure 1, heavy drive (T1 0.3 s, T2n 0.8 s), closed-loop damping ratio at least 0.4",
+        {"structure": 1, "plant": {"T1": 0.3, "T2n": 0.8}, "limits": {"min_damping": 0.4}},
+    ),
+}
+"""A seventh part, fixed (and committed) in the twelfth session before ``auto``'s large-budget
+change of that session was measured on it, and before ``auto`` was run on any of it: the change
+is chosen on the first six parts and judged on this one. Ten problems without limits (a light
+damped drive, a soft shaft on Structure 2 and, with the transport delay, on Structure 3, a fast
+observer with noise, the lag with squared errors, squared errors on a heavy drive, the mean over
+inertia and shaft damping, the transport delay in the wide box, a current loop with noise, a
+long horizon with a late load step) and three with active limits: the unconstrained optimum of
+plain CMA-ES at 1000 evaluations (seed 0) violates each (by 0.25, 0.28 and 0.20), and plain
+CMA-ES under the limits found feasible gains at 1000 evaluations. A settling-time limit of
+0.8 s on the heavy drive of Structure 1, chosen first, was replaced by its damping limit before
+any result but that check had been read: plain CMA-ES found no gains settling within 0.95 s."""
+
 PARTS: dict[str, dict[str, tuple[str, dict[str, Any]]]] = {
     "design": DESIGN,
     "held-out": HELD_OUT,
@@ -550,6 +628,7 @@ PARTS: dict[str, dict[str, tuple[str, dict[str, Any]]]] = {
     "fourth": FOURTH,
     "fifth": FIFTH,
     "sixth": SIXTH,
+    "seventh": SEVENTH,
 }
 """The held-out suite's parts, in the order they were fixed."""
 

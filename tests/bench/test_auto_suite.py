@@ -12,21 +12,38 @@ from bench.auto_tuner import (
     FRESH,
     HELD_OUT,
     PARTS,
+    SEVENTH,
     SIXTH,
     SUITES,
     ranked_objective,
 )
 from drivetune.engine import Problem
 
-LATER = {"fresh": FRESH, "fourth": FOURTH, "fifth": FIFTH, "sixth": SIXTH}
-LIMITED = {k: data for part in (FIFTH, SIXTH) for k, (_, data) in part.items() if "limits" in data}
+LATER = {
+    "fresh": FRESH,
+    "fourth": FOURTH,
+    "fifth": FIFTH,
+    "sixth": SIXTH,
+    "seventh": SEVENTH,
+}
+LIMITED = {
+    k: data for part in (FIFTH, SIXTH, SEVENTH) for k, (_, data) in part.items() if "limits" in data
+}
 
 
-def test_the_suite_is_its_six_disjoint_parts() -> None:
-    assert list(PARTS.values()) == [DESIGN, HELD_OUT, FRESH, FOURTH, FIFTH, SIXTH]
+def test_the_suite_is_its_seven_disjoint_parts() -> None:
+    assert list(PARTS.values()) == [DESIGN, HELD_OUT, FRESH, FOURTH, FIFTH, SIXTH, SEVENTH]
     keys = [key for part in PARTS.values() for key in part]
-    assert len(keys) == len(set(keys)) == len(SUITES["suite"]) == 67
-    assert SUITES["suite"] == {**DESIGN, **HELD_OUT, **FRESH, **FOURTH, **FIFTH, **SIXTH}
+    assert len(keys) == len(set(keys)) == len(SUITES["suite"]) == 80
+    assert SUITES["suite"] == {
+        **DESIGN,
+        **HELD_OUT,
+        **FRESH,
+        **FOURTH,
+        **FIFTH,
+        **SIXTH,
+        **SEVENTH,
+    }
     assert all(SUITES[name] is part for name, part in PARTS.items())
 
 
