@@ -609,9 +609,10 @@ SEVENTH: dict[str, tuple[str, dict[str, Any]]] = {
         {"structure": 1, "plant": {"T1": 0.3, "T2n": 0.8}, "limits": {"min_damping": 0.4}},
     ),
 }
-"""A seventh part, fixed (and committed) in the twelfth session before ``auto``'s large-budget
-change of that session was measured on it, and before ``auto`` was run on any of it: the change
-is chosen on the first six parts and judged on this one. Ten problems without limits (a light
+"""A seventh part, fixed (and committed) in the twelfth session before ``auto`` was run on any of
+it, while a large-budget change (a later first polish) was being measured on the first six
+parts; that change was not adopted (docs/auto.md), and this part was run once with ``auto``
+unchanged since the eleventh session. Ten problems without limits (a light
 damped drive, a soft shaft on Structure 2 and, with the transport delay, on Structure 3, a fast
 observer with noise, the lag with squared errors, squared errors on a heavy drive, the mean over
 inertia and shaft damping, the transport delay in the wide box, a current loop with noise, a
