@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Callable
+from typing import Any
 
 
 def integer_in(minimum: int, maximum: int | None = None) -> Callable[[str], int]:
@@ -32,3 +33,16 @@ def finite_number(text: str) -> float:
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
     return value
+
+
+def json_file(option: str, path: str) -> Any:
+    """Read the JSON file given to ``option`` as strictly as an HTTP body is
+    (:func:`drivetune.strict_json.read_file`); a refusal is one :class:`~drivetune.cli.CliError`
+    line naming the option, the file and the fault."""
+    from drivetune.cli import CliError
+    from drivetune.strict_json import InvalidJson, read_file
+
+    try:
+        return read_file(path)
+    except InvalidJson as exc:
+        raise CliError(f"{option}: {exc}") from None

@@ -11,7 +11,6 @@ gate fails; ``--update`` writes a new baseline instead.
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import time
 from pathlib import Path
@@ -40,6 +39,8 @@ from drivetune.reports.repeatability.study import (
     DEFAULT_STRUCTURES,
     BenchConfig,
 )
+from drivetune.strict_json import InvalidJson
+from drivetune.strict_json import read_file as read_json_file
 
 log = logging.getLogger(__name__)
 
@@ -68,9 +69,9 @@ def _reference_front(path: Path, problem: dict[str, Any] | None) -> tuple[tuple[
     if not objectives:
         raise ValueError("--reference-front: needs a --problem that names several objectives")
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise ValueError(f"--reference-front: cannot read {path}: {exc}") from None
+        data = read_json_file(path)
+    except InvalidJson as exc:
+        raise ValueError(f"--reference-front: {exc}") from None
     points: Any = data.get("front") if isinstance(data, dict) else data
     try:
         return tuple(tuple(float(p["objectives"][name]) for name in objectives) for p in points)

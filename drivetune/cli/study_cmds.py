@@ -3,17 +3,15 @@
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import os
 import sys
-from pathlib import Path
 from typing import Any
 
 from tqdm import tqdm
 
 from drivetune.cli import CliError
-from drivetune.cli.arguments import finite_number, integer_in
+from drivetune.cli.arguments import finite_number, integer_in, json_file
 from drivetune.cli.output import emit_json, format_table
 from drivetune.engine.parameters import STRUCTURES
 from drivetune.jobs.models import RunStatus, StudyStatus
@@ -44,12 +42,7 @@ _positive = integer_in(1)
 
 def _spec(args: argparse.Namespace) -> dict[str, Any]:
     if args.spec is not None:
-        try:
-            spec = json.loads(Path(args.spec).read_text())
-        except OSError as exc:
-            raise CliError(f"--spec: cannot read {args.spec}: {exc.strerror}") from None
-        except json.JSONDecodeError as exc:
-            raise CliError(f"--spec: {args.spec} is not JSON: {exc}") from None
+        spec = json_file("--spec", args.spec)
         if not isinstance(spec, dict):
             raise CliError("--spec: the file must hold a JSON object")
         return spec

@@ -4,14 +4,12 @@ terminal, and the simulated bench as a bench client."""
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import sys
-from pathlib import Path
 from typing import Any
 
 from drivetune.cli import CliError
-from drivetune.cli.arguments import integer_in
+from drivetune.cli.arguments import integer_in, json_file
 from drivetune.cli.output import emit_json
 from drivetune.cli.study_cmds import _call, _common
 from drivetune.engine.parameters import STRUCTURES
@@ -19,18 +17,9 @@ from drivetune.engine.parameters import STRUCTURES
 _positive = integer_in(1)
 
 
-def _json_file(option: str, path: str) -> Any:
-    try:
-        return json.loads(Path(path).read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise CliError(f"{option}: cannot read {path}: {exc.strerror}") from None
-    except json.JSONDecodeError as exc:
-        raise CliError(f"{option}: {path} is not JSON: {exc}") from None
-
-
 def _create_body(args: argparse.Namespace) -> dict[str, Any]:
     if args.spec is not None:
-        body = _json_file("--spec", args.spec)
+        body = json_file("--spec", args.spec)
         if not isinstance(body, dict):
             raise CliError("--spec: the file must hold a JSON object")
         return body

@@ -12,22 +12,18 @@ one-line message naming the field (and the file). ``drivetune --problem FILE.jso
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any
 
 from pydantic import ValidationError
 
 from drivetune.jobs.spec import PROBLEM_OBJECT, first_field_error
 from drivetune.jobs.submission import InvalidProblem, describe_for_submission
+from drivetune.strict_json import InvalidJson
+from drivetune.strict_json import read_file as read_json_file
 
 __all__ = ["InvalidProblem", "check_problem", "read_problem_file"]
-
-
-def _reject_constant(name: str) -> float:
-    raise ValueError(f"{name} is not allowed (JSON numbers must be finite)")
 
 
 def check_problem(data: Mapping[str, Any], *, describe: bool = True) -> None:
@@ -62,19 +58,9 @@ def read_problem_file(path: str | os.PathLike[str], *, describe: bool = True) ->
         Naming the file (unreadable, not UTF-8, not JSON, not an object) or the field.
     """
     try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InvalidProblem("", f"cannot read {path}: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise InvalidProblem("", f"{path} is not UTF-8 text") from None
-    try:
-        data = json.loads(text, parse_constant=_reject_constant)
-    except json.JSONDecodeError as exc:
-        raise InvalidProblem(
-            "", f"{path} is not valid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})"
-        ) from None
-    except ValueError as exc:
-        raise InvalidProblem(str(path), str(exc)) from None
+        data = read_json_file(path)
+    except InvalidJson as exc:
+        raise InvalidProblem("", str(exc)) from None
     if not isinstance(data, dict):
         raise InvalidProblem("", f"{path} must hold a JSON object, got {type(data).__name__}")
     try:

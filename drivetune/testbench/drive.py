@@ -15,13 +15,14 @@ machine.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
 from drivetune.errors import FieldError
+from drivetune.strict_json import InvalidJson
+from drivetune.strict_json import read_file as read_json_file
 
 
 class TestbenchError(FieldError):
@@ -128,11 +129,9 @@ class BenchDrive:
     def from_file(cls, path: str | Path) -> BenchDrive:
         """Read a bench file (a JSON object of :class:`BenchDrive`'s fields)."""
         try:
-            data = json.loads(Path(path).read_text(encoding="utf-8"))
-        except OSError as exc:
-            raise TestbenchError("bench", f"cannot read {path}: {exc.strerror}") from None
-        except ValueError as exc:
-            raise TestbenchError("bench", f"{path} is not JSON: {exc}") from None
+            data = read_json_file(path)
+        except InvalidJson as exc:
+            raise TestbenchError("bench", str(exc)) from None
         return cls.from_dict(data)
 
     def to_dict(self) -> dict[str, Any]:

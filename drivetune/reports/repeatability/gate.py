@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -55,6 +54,8 @@ from drivetune.reports.stats import (
     holm,
     smallest_exact_p,
 )
+from drivetune.strict_json import InvalidJson
+from drivetune.strict_json import read_file as read_json_file
 
 GATE_SCHEMA = "drivetune.bench-gate/1"
 DEFAULT_BASELINE = Path("bench/baseline/repeatability-gate.json")
@@ -306,14 +307,14 @@ def objective_fingerprint(structures: Sequence[int]) -> dict[str, list[float]]:
 
 def load_baseline(path: Path) -> dict[str, Any]:
     """Read a baseline file, checking its schema."""
+    if not path.exists():
+        raise ValueError(f"--baseline: {path} does not exist (create it with --update)")
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ValueError(f"baseline: {path} does not exist (create it with --update)") from None
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"baseline: {path} is not JSON: {exc}") from None
+        data = read_json_file(path)
+    except InvalidJson as exc:
+        raise ValueError(f"--baseline: {exc}") from None
     if not isinstance(data, dict) or data.get("schema") != GATE_SCHEMA:
-        raise ValueError(f"baseline: {path} is not a {GATE_SCHEMA} file")
+        raise ValueError(f"--baseline: {path} is not a {GATE_SCHEMA} file")
     return data
 
 

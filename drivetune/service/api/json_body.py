@@ -1,71 +1,20 @@
 """Strict JSON request bodies (pure ASGI middleware): 400 for what ``json.loads`` lets through.
 
-Python's decoder accepts three things no client means and the rest of the service cannot
-store or serialise: duplicate keys (the last one silently wins, so ``"runs":100000,"runs":1``
-is one run), lone UTF-16 surrogates (``"\\udfff"`` is not a character: it cannot be encoded as
-UTF-8 to store or answer), and nesting deep enough to exhaust a recursive serialiser. A body
+Duplicate keys, lone UTF-16 surrogates and nesting beyond :data:`~drivetune.strict_json.MAX_DEPTH`
+(:mod:`drivetune.strict_json`, the decoder every file a command reads goes through too). A body
 the app would decode as JSON (a JSON media type, or none) is checked here before the route
 sees it, and refused with a 400 problem naming where the fault is; anything ``json.loads``
-itself refuses is left to the route's own parser (422), so the two never disagree.
+itself refuses is left to the route's own parser (422), so the two never disagree (``NaN`` and
+``Infinity`` pass here: the models refuse them naming the field).
 """
 
 from __future__ import annotations
-
-import json
-import re
-from typing import Any
 
 from starlette.exceptions import HTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from drivetune.service.api.limits import send_problem
-
-MAX_DEPTH = 32
-"""Deepest nesting of arrays and objects accepted in a request body (a study needs 4)."""
-
-_SURROGATE = re.compile("[\ud800-\udfff]")
-
-
-class InvalidJsonBody(ValueError):
-    """A body that decodes as JSON but that the service refuses; the message says where."""
-
-
-def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
-    result: dict[str, Any] = {}
-    for key, value in pairs:
-        if key in result:
-            raise InvalidJsonBody(f"duplicate key {key!r} in an object")
-        result[key] = value
-    return result
-
-
-def _where(path: tuple[str | int, ...]) -> str:
-    return ".".join(str(part) for part in path) or "the body"
-
-
-def _check_tree(document: Any) -> None:
-    """Refuse lone surrogates in keys or strings and nesting beyond :data:`MAX_DEPTH`
-    (iteratively: depth is bounded here, not by the interpreter's recursion)."""
-    stack: list[tuple[Any, tuple[str | int, ...]]] = [(document, ())]
-    while stack:
-        node, path = stack.pop()
-        if isinstance(node, str):
-            if _SURROGATE.search(node):
-                raise InvalidJsonBody(f"{_where(path)}: a lone UTF-16 surrogate is not text")
-            continue
-        if not isinstance(node, dict | list):
-            continue
-        if len(path) >= MAX_DEPTH:
-            raise InvalidJsonBody(f"{_where(path)}: nested deeper than {MAX_DEPTH} levels")
-        if isinstance(node, dict):
-            for key, value in node.items():
-                if _SURROGATE.search(key):
-                    raise InvalidJsonBody(
-                        f"{_where(path)}: a key holds a lone UTF-16 surrogate, which is not text"
-                    )
-                stack.append((value, (*path, key)))
-        else:
-            stack.extend((value, (*path, index)) for index, value in enumerate(node))
+from drivetune.strict_json import InvalidJson, loads
 
 
 def check_json_body(body: bytes) -> None:
@@ -79,19 +28,16 @@ def check_json_body(body: bytes) -> None:
 
     Raises
     ------
-    InvalidJsonBody
+    InvalidJson
         Naming the fault and where it is. A body that is not JSON at all passes (the route's
         parser answers it), except one nested so deep that decoding it exhausts recursion.
     """
     try:
-        document = json.loads(body, object_pairs_hook=_unique_keys)
-    except InvalidJsonBody:
+        loads(body, constants=True)
+    except InvalidJson:
         raise
-    except RecursionError:
-        raise InvalidJsonBody(f"the body is nested deeper than {MAX_DEPTH} levels") from None
     except ValueError:  # not JSON (or a number of more than 4,300 digits): the route says so
         return
-    _check_tree(document)
 
 
 def _is_json(scope: Scope) -> bool:
@@ -130,7 +76,7 @@ class StrictJsonBody:
         body = b"".join(chunks)
         try:
             check_json_body(body)
-        except InvalidJsonBody as exc:
+        except InvalidJson as exc:
             await send_problem(scope, send, 400, f"invalid JSON body: {exc}", kind="invalid-json")
             return
         replayed = False
