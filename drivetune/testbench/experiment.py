@@ -50,6 +50,12 @@ class Experiment:
             object.__setattr__(self, "wref", values)
         else:
             object.__setattr__(self, "wref", real_in_range("wref", self.wref, -10.0, 10.0))
+        if self.load != 0.0 and self.load_time >= horizon:  # as a study's problem refuses it
+            raise TestbenchError(
+                "load_time",
+                f"a load of {self.load:g} must step inside the horizon [0, {horizon:g}), got "
+                f"{self.load_time:g} (it would never act; load 0 runs no load step)",
+            )
 
     @property
     def steps(self) -> int:

@@ -207,3 +207,13 @@ def test_a_bad_experiment_names_its_field() -> None:
     assert caught.value.field == "experiment.noise"
     with pytest.raises(TestbenchError, match="controller: the module has no step"):
         load_controller("def init():\n    return None\n")
+
+
+@pytest.mark.parametrize("load_time", [0.2, 0.25, 100.0])
+def test_a_load_step_that_never_acts_is_refused_naming_load_time(load_time: float) -> None:
+    """A nonzero load from a time at or past the horizon never acts: refused, as a study's
+    problem refuses it (``scenario.load_time``); with no load, load_time is not used."""
+    with pytest.raises(TestbenchError) as refused:
+        Experiment(Ts=1e-3, horizon=0.2, load=1.0, load_time=load_time)
+    assert refused.value.field == "load_time" and "horizon" in str(refused.value)
+    assert Experiment(Ts=1e-3, horizon=0.2, load=0.0, load_time=load_time).load == 0.0
