@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -82,6 +83,18 @@ def _reference_front(path: Path, problem: dict[str, Any] | None) -> tuple[tuple[
         ) from None
 
 
+def _output_directory(option: str, path: Path) -> None:
+    """Create the directory ``option`` writes into, and check it takes a file, before any run:
+    a bad path is refused at once instead of after the runs (which it would lose)."""
+    from drivetune.cli import CliError
+
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=path).close()
+    except OSError as exc:
+        raise CliError(f"{option}: cannot write to {path}: {exc.strerror or exc}") from None
+
+
 def _cmd_repeatability(args: argparse.Namespace) -> int:
     problem = load_problem(args.problem) if args.problem is not None else None
     reference_front = (
@@ -107,6 +120,10 @@ def _cmd_repeatability(args: argparse.Namespace) -> int:
         raise ValueError(
             f"--format: unknown format {args.format[0]!r} (known: {', '.join(EXPORT_FORMATS)})"
         )
+    if args.out is not None:
+        _output_directory("--out", args.out)
+    if args.format is not None:
+        _output_directory("--format", Path(args.format[1]))
     report = run_benchmark(config, progress=args.progress)
     if args.out is not None:
         for path in write_outputs(report, args.out):
