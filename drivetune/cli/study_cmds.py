@@ -40,8 +40,26 @@ def _call(args: argparse.Namespace, work: Any) -> Any:
 _positive = integer_in(1)
 
 
+_SPEC_FLAGS = {
+    "structure": "--structure",
+    "optimizer": "--optimizer",
+    "config": "--config",
+    "max_evals": "--max-evals",
+    "runs": "--runs",
+    "seed": "--seed",
+    "name": "--name",
+}
+"""The flags that build a study spec, which ``--spec FILE`` gives whole."""
+
+
 def _spec(args: argparse.Namespace) -> dict[str, Any]:
     if args.spec is not None:
+        given = [flag for key, flag in _SPEC_FLAGS.items() if getattr(args, key) is not None]
+        if given:
+            raise CliError(
+                f"--spec: the file is the whole study spec; {', '.join(given)} would be "
+                "ignored (put it in the file, or give the flags without --spec)"
+            )
         spec = json_file("--spec", args.spec)
         if not isinstance(spec, dict):
             raise CliError("--spec: the file must hold a JSON object")
@@ -50,15 +68,16 @@ def _spec(args: argparse.Namespace) -> dict[str, Any]:
         raise CliError("give --spec FILE, or at least --structure and --max-evals")
     from drivetune.optimizers import parse_config_overrides
 
+    optimizer = args.optimizer or "bioa"
     spec = {
         "problem": {"structure": args.structure},
         "optimizer": {
-            "name": args.optimizer,
-            "config": parse_config_overrides(args.config or "", args.optimizer),
+            "name": optimizer,
+            "config": parse_config_overrides(args.config or "", optimizer),
         },
         "budget": {"max_evals": args.max_evals},
-        "runs": args.runs,
-        "seed": args.seed,
+        "runs": 12 if args.runs is None else args.runs,
+        "seed": 0 if args.seed is None else args.seed,
     }
     if args.name:
         spec["name"] = args.name
@@ -333,13 +352,12 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     p.add_argument("--structure", type=int, choices=STRUCTURES)
     p.add_argument(
         "--optimizer",
-        default="bioa",
         help="optimiser name (default bioa, the paper's); auto gives the best gains",
     )
     p.add_argument("--config", help="optimiser configuration, e.g. population=30")
     p.add_argument("--max-evals", "--budget", type=_positive, help="evaluation budget per run")
-    p.add_argument("--runs", type=_positive, default=12, help="independent runs (default 12)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--runs", type=_positive, help="independent runs (default 12)")
+    p.add_argument("--seed", type=int, help="the study's seed (default 0)")
     p.add_argument("--name")
     p.add_argument("--idempotency-key", help="retrying with the same key returns the same study")
     p.add_argument("--watch", action="store_true", help="follow the study until it ends")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 from drivetune.cli import build_parser
+from drivetune.cli.study_cmds import _spec
 
 
 @pytest.mark.parametrize("argv", [["tune"], ["study", "submit"]])
@@ -20,5 +21,6 @@ def test_help_names_auto_as_the_way_to_the_best_gains(
 
 def test_bioa_stays_the_default_optimiser() -> None:
     assert build_parser().parse_args(["tune", "--structure", "1"]).optimizer == "bioa"
-    args = build_parser().parse_args(["study", "submit", "--structure", "1"])
-    assert args.optimizer == "bioa"
+    argv = ["study", "submit", "--structure", "1", "--max-evals", "40"]
+    spec = _spec(build_parser().parse_args(argv))  # the default is applied building the spec
+    assert spec["optimizer"]["name"] == "bioa"
