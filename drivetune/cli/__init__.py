@@ -114,6 +114,27 @@ def _exit_now(code: int) -> None:
     os._exit(code)
 
 
+def _database_fault(exc: Exception) -> str | None:
+    """One line for a database a command cannot use — a ``--db`` that is not a database URL,
+    a server that does not answer, a database without the service's tables — or None for any
+    other error (a fault of ours stays an internal error)."""
+    if not type(exc).__module__.startswith("sqlalchemy"):
+        return None
+    from sqlalchemy import exc as errors
+
+    if isinstance(exc, errors.ArgumentError | errors.NoSuchModuleError):
+        return f"--db: not a database URL ({' '.join(str(exc).split())})"
+    if not isinstance(exc, errors.OperationalError | errors.ProgrammingError):
+        return None
+    lines = str(exc.orig).strip().splitlines() or [type(exc.orig).__name__]
+    cause = lines[0].strip()
+    if "no such table" in cause or ("relation" in cause and "does not exist" in cause):
+        return f"the database has no drivetune tables ({cause}): run drivetune migrate --db URL"
+    if isinstance(exc, errors.OperationalError):
+        return f"--db: cannot use the database: {cause}"
+    return None
+
+
 def _run(args: argparse.Namespace) -> int:
     logging.basicConfig(
         level=logging.DEBUG if args.verbose else logging.INFO,
@@ -134,6 +155,10 @@ def _run(args: argparse.Namespace) -> int:
         return 0
     except Exception as exc:  # no traceback reaches a user; -v logs it
         logging.getLogger("drivetune").debug("unexpected error", exc_info=True)
+        database = _database_fault(exc)
+        if database is not None:
+            sys.stderr.write(f"drivetune {args.command}: error: {database}\n")
+            return EXIT_USAGE
         sys.stderr.write(f"drivetune {args.command}: internal error: {type(exc).__name__}: {exc}\n")
         return 1
 

@@ -1,0 +1,37 @@
+"""A database a command cannot use (``--db``) is one line naming the fault, exit 2 — not an
+"internal error" (exit 1) with SQLAlchemy's SQL dump."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from tests.helpers.cli import run_cli
+
+EXPORT = ["export", "--study", "1", "--format", "json"]
+
+
+def _one_line(capsys, *argv: str) -> str:
+    code, out, err = run_cli(capsys, *argv)
+    lines = err.strip().splitlines()
+    assert code == 2 and out == "", err
+    assert len(lines) == 1, err
+    assert "internal error" not in err and "[SQL:" not in err and "Traceback" not in err
+    return lines[0]
+
+
+@pytest.mark.parametrize("command", [EXPORT, ["migrate"]])
+def test_a_url_that_is_not_a_database_url_names_db(capsys, command: list[str]) -> None:
+    assert "--db" in _one_line(capsys, *command, "--db", "notaurl")
+
+
+def test_a_server_that_does_not_answer_names_db(capsys) -> None:
+    line = _one_line(capsys, *EXPORT, "--db", "postgresql://u:p@127.0.0.1:1/x")
+    assert "--db" in line and "cannot use the database" in line
+
+
+def test_a_database_without_the_tables_says_to_migrate(capsys, tmp_path: Path) -> None:
+    (tmp_path / "empty.sqlite").write_bytes(b"")
+    line = _one_line(capsys, *EXPORT, "--db", f"sqlite:///{tmp_path / 'empty.sqlite'}")
+    assert "drivetune migrate" in line
