@@ -79,7 +79,7 @@ def loads(text: str | bytes, *, constants: bool = False, whole: str = "the body"
     Parameters
     ----------
     text
-        The JSON text (bytes are decoded as UTF-8 by :func:`json.loads`).
+        The JSON text (bytes as :func:`json.loads` decodes them: UTF-8, -16 or -32).
     constants
         Let ``NaN``, ``Infinity`` and ``-Infinity`` through (the HTTP API's models refuse them
         themselves, naming the field).
@@ -129,7 +129,8 @@ def read_file(path: str | os.PathLike[str]) -> Any:
             f"{path} is not valid JSON: {exc.msg} (line {exc.lineno}, column {exc.colno})"
         ) from None
     except InvalidJson as exc:
-        message = str(exc)
-        raise InvalidJson(message if str(path) in message else f"{path}: {message}") from None
+        message = str(exc)  # named by its path inside the file, or by the file itself (``whole``)
+        named = message.startswith((f"{path} is ", f"{path}: "))
+        raise InvalidJson(message if named else f"{path}: {message}") from None
     except ValueError as exc:  # a number too long to convert
         raise InvalidJson(f"{path}: {exc}") from None

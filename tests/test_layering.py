@@ -61,6 +61,8 @@ ROOT_MODULES: dict[str, frozenset[str]] = {
     "sse.py": frozenset(FORBIDDEN) | {"client"},
     # the processor's description, shared by the benchmarks and the reports: standard library only
     "host.py": frozenset(FORBIDDEN) | {"client"},
+    # the strict JSON decoder of request bodies and command-line files: standard library only
+    "strict_json.py": frozenset(FORBIDDEN) | {"client"},
 }
 
 

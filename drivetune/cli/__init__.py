@@ -114,25 +114,46 @@ def _exit_now(code: int) -> None:
     os._exit(code)
 
 
+_SCHEMA_OUT_OF_DATE = ("no such table", "no such column", "does not exist")
+"""A driver's words for a database without the service's tables or columns (SQLite's; and
+PostgreSQL's ``relation "studies" does not exist``, ``column … does not exist``)."""
+
+_SQLITE_UNUSABLE = (
+    "unable to open database file",
+    "file is not a database",
+    "database is locked",
+    "attempt to write a readonly database",
+    "disk i/o error",
+)
+"""SQLite's words for a database file it cannot use; its other operational errors (a syntax
+error, ...) are faults of ours."""
+
+
 def _database_fault(exc: Exception) -> str | None:
-    """One line for a database a command cannot use — a ``--db`` that is not a database URL,
-    a server that does not answer, a database without the service's tables — or None for any
-    other error (a fault of ours stays an internal error)."""
+    """One line for a database a command cannot use — a URL that is not a database URL, a
+    server that does not answer, a database without the service's tables — or None for any
+    other error (a fault of ours, such as malformed SQL, stays an internal error)."""
     if not type(exc).__module__.startswith("sqlalchemy"):
         return None
     from sqlalchemy import exc as errors
 
-    if isinstance(exc, errors.ArgumentError | errors.NoSuchModuleError):
-        return f"--db: not a database URL ({' '.join(str(exc).split())})"
+    where = "--db (or DRIVETUNE_DATABASE_URL)"
+    if isinstance(exc, errors.NoSuchModuleError) or (
+        isinstance(exc, errors.ArgumentError) and "Could not parse SQLAlchemy URL" in str(exc)
+    ):
+        return f"{where}: not a database URL ({' '.join(str(exc).split())})"
     if not isinstance(exc, errors.OperationalError | errors.ProgrammingError):
         return None
     lines = str(exc.orig).strip().splitlines() or [type(exc.orig).__name__]
     cause = lines[0].strip()
-    if "no such table" in cause or ("relation" in cause and "does not exist" in cause):
-        return f"the database has no drivetune tables ({cause}): run drivetune migrate --db URL"
-    if isinstance(exc, errors.OperationalError):
-        return f"--db: cannot use the database: {cause}"
-    return None
+    if any(words in cause for words in _SCHEMA_OUT_OF_DATE):
+        return f"the database lacks drivetune's tables ({cause}): run drivetune migrate --db URL"
+    if not isinstance(exc, errors.OperationalError):
+        return None
+    sqlite = type(exc.orig).__module__.startswith("sqlite3")
+    if sqlite and not cause.lower().startswith(_SQLITE_UNUSABLE):
+        return None
+    return f"{where}: cannot use the database: {cause}"
 
 
 def _run(args: argparse.Namespace) -> int:

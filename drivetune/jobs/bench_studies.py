@@ -126,11 +126,11 @@ def parse_request(
     except EngineError as exc:  # it names scenario.<field>
         field = exc.field.replace("scenario.", "experiment.", 1)
         raise InvalidJobArgument(field, exc.detail) from None
-    if scenario.load != 0.0 and scenario.load_step_index >= scenario.steps:
-        raise InvalidJobArgument(  # the bench's Experiment refuses it too: it would never act
-            "experiment.load_time",
-            f"a load of {scenario.load:g} must step inside the horizon [0, "
-            f"{scenario.horizon:g}), got {scenario.load_time:g} (load 0 runs no load step)",
+    if scenario.load_step_index >= scenario.steps:  # as a study's problem refuses it
+        raise InvalidJobArgument(  # the twin's problem is built from it (bench_twin), and a
+            "experiment.load_time",  # nonzero load there would never act
+            f"must lie inside the horizon [0, {scenario.horizon:g}) (before its last sample), "
+            f"got {scenario.load_time:g}",
         )
     limits = Limits(**{k: float(v) for k, v in dict(body["limits"]).items()})
     return BenchStudyRequest(

@@ -8,6 +8,7 @@ instant (the bench is continuous; it need not fall on a sample).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -50,11 +51,12 @@ class Experiment:
             object.__setattr__(self, "wref", values)
         else:
             object.__setattr__(self, "wref", real_in_range("wref", self.wref, -10.0, 10.0))
-        if self.load != 0.0 and self.load_time >= horizon:  # as a study's problem refuses it
-            raise TestbenchError(
+        if self.load != 0.0 and math.ceil(self.load_time / Ts - 1e-9) >= steps:
+            raise TestbenchError(  # the service's rule for a study's experiment, too
                 "load_time",
-                f"a load of {self.load:g} must step inside the horizon [0, {horizon:g}), got "
-                f"{self.load_time:g} (it would never act; load 0 runs no load step)",
+                f"a load of {self.load:g} must step before the last sample of the horizon "
+                f"[0, {horizon:g}), got {self.load_time:g} (it would never act; load 0 runs "
+                "no load step)",
             )
 
     @property

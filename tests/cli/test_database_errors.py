@@ -35,3 +35,21 @@ def test_a_database_without_the_tables_says_to_migrate(capsys, tmp_path: Path) -
     (tmp_path / "empty.sqlite").write_bytes(b"")
     line = _one_line(capsys, *EXPORT, "--db", f"sqlite:///{tmp_path / 'empty.sqlite'}")
     assert "drivetune migrate" in line
+
+
+def test_a_fault_of_ours_in_sql_stays_an_internal_error() -> None:
+    """Malformed SQL (SQLite reports it as an OperationalError) and SQLAlchemy's refusal of
+    textual SQL are bugs of the service, not a user's database: no one-line --db message."""
+    import sqlite3
+
+    from sqlalchemy.exc import ArgumentError, OperationalError
+
+    from drivetune.cli import _database_fault
+
+    syntax = OperationalError("SELEC 1", {}, sqlite3.OperationalError('near "SELEC": syntax error'))
+    textual = ArgumentError("Textual SQL expression 'x=1' should be explicitly declared as text")
+    assert _database_fault(syntax) is None and _database_fault(textual) is None
+    locked = OperationalError("SELECT 1", {}, sqlite3.OperationalError("database is locked"))
+    assert "cannot use the database: database is locked" in str(_database_fault(locked))
+    column = OperationalError("SELECT", {}, sqlite3.OperationalError("no such column: x"))
+    assert "drivetune migrate" in str(_database_fault(column))

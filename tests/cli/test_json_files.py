@@ -31,6 +31,7 @@ DEEP = "[" * 100_000 + "]" * 100_000
 
 CASES = [
     pytest.param(DEEP.encode(), "nested deeper than 32 levels", id="deep"),
+    pytest.param(("[" * 40 + "]" * 40).encode(), "nested deeper than 32 levels", id="forty-deep"),
     pytest.param(b'{"structure": 1, "structure": 2}', "duplicate key 'structure'", id="duplicate"),
     pytest.param(b'{"plant": {"T1": 0.2, "T1": 0.3}}', "duplicate key 'T1'", id="nested-duplicate"),
     pytest.param(b"\xff\xfe{}", "not UTF-8", id="not-utf8"),

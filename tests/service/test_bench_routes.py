@@ -210,6 +210,7 @@ def test_a_nan_in_the_traces_is_refused(client: TestClient) -> None:
         ({"experiment": {**EXPERIMENT, "Ts": 0.5}}, "experiment"),
         ({"experiment": {**EXPERIMENT, "load_time": 100.0}}, "experiment.load_time"),
         ({"experiment": {**EXPERIMENT, "load_time": 0.4}}, "experiment.load_time"),
+        ({"experiment": {**EXPERIMENT, "load": 0.0, "load_time": 0.4}}, "experiment.load_time"),
         ({"limits": {"torque_peak": 3.0}}, "shaft_torque_peak"),
         ({"max_experiments": 0}, "max_experiments"),
     ],

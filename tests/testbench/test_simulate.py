@@ -209,7 +209,7 @@ def test_a_bad_experiment_names_its_field() -> None:
         load_controller("def init():\n    return None\n")
 
 
-@pytest.mark.parametrize("load_time", [0.2, 0.25, 100.0])
+@pytest.mark.parametrize("load_time", [0.1995, 0.2, 0.25, 100.0])  # 0.1995: after the last sample
 def test_a_load_step_that_never_acts_is_refused_naming_load_time(load_time: float) -> None:
     """A nonzero load from a time at or past the horizon never acts: refused, as a study's
     problem refuses it (``scenario.load_time``); with no load, load_time is not used."""
