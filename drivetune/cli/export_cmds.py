@@ -63,7 +63,7 @@ def _from_study(args: argparse.Namespace) -> ControllerDescription:
 
     if args.gains is not None or args.delay is not None or args.observer_omega is not None:
         raise CliError("--gains/--delay/--observer-omega: not with --study (its problem decides)")
-    engine = make_engine(args.db)
+    engine = make_engine(args.db, create=False)
     try:
         with read_session(engine) as session:
             try:

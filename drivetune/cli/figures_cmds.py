@@ -19,7 +19,7 @@ from drivetune.reports.figures import RunFigureData, StudyFigureData, gain_figur
 
 def load_study_figure_data(db_url: str | None, study_id: int) -> StudyFigureData:
     """The succeeded runs of a stored study, with their histories."""
-    engine = make_engine(db_url)
+    engine = make_engine(db_url, create=False)
     try:
         with read_session(engine) as session:
             study = session.get(Study, study_id)

@@ -26,7 +26,7 @@ from sqlalchemy.exc import DBAPIError, OperationalError
 from sqlalchemy.orm import Session, sessionmaker
 from sqlalchemy.types import TypeDecorator
 
-from drivetune.jobs.errors import InvalidJobArgument
+from drivetune.jobs.errors import DatabaseMissing, InvalidJobArgument
 from drivetune.jobs.settings import get_settings
 
 log = logging.getLogger(__name__)
@@ -158,6 +158,7 @@ def make_engine(
     busy_timeout_seconds: float | None = None,
     application_name: str | None = None,
     pool_size: int | None = None,
+    create: bool = True,
 ) -> Engine:
     """Create an engine for a study database.
 
@@ -174,6 +175,11 @@ def make_engine(
     pool_size
         Connections kept open for reuse (SQLAlchemy's default of 5 when omitted; 10 more may
         be opened under load, and are closed again after use).
+    create
+        SQLite only: create a missing database file (and its directory) on first connect, as
+        migrations and the service need. ``False`` for a command that only uses an existing
+        database: a missing file raises :class:`~drivetune.jobs.errors.DatabaseMissing`
+        instead, and nothing is created.
 
     Returns
     -------
@@ -186,6 +192,8 @@ def make_engine(
     if parsed.get_backend_name() == "sqlite":
         database = parsed.database
         if database and database != ":memory:" and not database.startswith("file:"):
+            if not create and not Path(database).exists():
+                raise DatabaseMissing(database)
             Path(database).parent.mkdir(parents=True, exist_ok=True)
         timeout = busy_timeout_seconds or settings.sqlite_busy_timeout_seconds
         engine = create_engine(

@@ -29,6 +29,14 @@ class DatabaseConfigurationError(JobsError, ValueError):
     """The database URL names something the server refuses (database, role, password, rights)."""
 
 
+class DatabaseMissing(JobsError, ValueError):
+    """A SQLite database file that a command would only use is not there (nothing is created)."""
+
+    def __init__(self, path: str) -> None:
+        super().__init__(f"no database at {path} (drivetune migrate --db URL creates one)")
+        self.path = path
+
+
 class RunNotFound(JobsError, LookupError):
     """No run has the requested id."""
 

@@ -22,8 +22,9 @@ from drivetune.jobs.models import Reproduction, ReproductionFigure
 
 
 def check_database(url: str) -> None:
-    """Raise ``ValueError`` unless the database at ``url`` is reachable and migrated to head."""
-    engine = make_engine(url)
+    """Raise ``ValueError`` unless the database at ``url`` is reachable and migrated to head
+    (a missing SQLite file is named, not created)."""
+    engine = make_engine(url, create=False)
     try:
         if not migrate.is_current(engine):
             raise ValueError(

@@ -53,3 +53,19 @@ def test_a_fault_of_ours_in_sql_stays_an_internal_error() -> None:
     assert "cannot use the database: database is locked" in str(_database_fault(locked))
     column = OperationalError("SELECT", {}, sqlite3.OperationalError("no such column: x"))
     assert "drivetune migrate" in str(_database_fault(column))
+
+
+@pytest.mark.parametrize(
+    "command",
+    [EXPORT, ["figures", "--study", "1"], ["reproduce", "--quick"]],
+    ids=["export", "figures", "reproduce"],
+)
+def test_a_command_does_not_create_a_missing_sqlite_file(
+    capsys, tmp_path: Path, command: list[str]
+) -> None:
+    """A database file that is not there is named and nothing is left behind: before, the file
+    (and its directory) were created, and the command then said it had no tables."""
+    missing = tmp_path / "not-here" / "studies.sqlite"
+    line = _one_line(capsys, *command, "--db", f"sqlite:///{missing}")
+    assert str(missing) in line and "no database" in line
+    assert not missing.parent.exists()
