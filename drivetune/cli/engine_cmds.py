@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import logging
 import math
 import sys
 from typing import Any
@@ -33,6 +34,8 @@ from drivetune.engine.paper import SELECTED_RUN, TABLE1
 from drivetune.engine.parameters import STRUCTURES, STRUCTURES_TEXT
 from drivetune.jobs.thread_limit import MAX_ENGINE_THREADS
 from drivetune.jobs.threads import engine_threads
+
+log = logging.getLogger(__name__)
 
 
 class _Error(ValueError):
@@ -119,6 +122,12 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         if getattr(args, flag) is not None
     }
     scenario = dataclasses.replace(problem.scenario, **given)
+    if scenario.load != 0.0 and scenario.load_step_index >= scenario.steps:
+        where = f"the load step at {scenario.load_time:g} s is at or after the last sample of "
+        where += f"the horizon {scenario.horizon:g} s"
+        if args.load_time is not None:  # asked for a load step that would never act
+            raise _Error(f"--load-time: {where} (it would never act; --load 0 for none)")
+        log.info("%s: this response has no load step", where)  # a horizon cut short on purpose
     response = problem.simulate(
         parse_gains(args.gains), t2_scales=(args.t2_scale,), scenario=scenario
     )

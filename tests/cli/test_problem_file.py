@@ -171,3 +171,22 @@ def test_tune_on_a_file_describes_its_problem_once(
     code, _, err = run_cli(capsys, *args, "--json")
     assert code == 0, err
     assert len(calls) == 1
+
+
+def test_simulate_refuses_a_load_time_given_past_the_horizon(capsys, caplog) -> None:
+    """``--load-time`` at or after the last sample would never act: refused naming the option
+    (it ran and printed a response without a load step). A shorter ``--t-end`` that cuts off
+    the default load step is a user looking at the reference step only: it runs, and says so."""
+    gains = ["simulate", "--structure", "1", "--gains", "kp=30,ki=155.1082,k1=0.1748,k4=0.00057"]
+    for late in ("50", "2", "1.99999"):
+        code, out, err = run_cli(capsys, *gains, "--load-time", late)
+        assert code == 2 and out == "" and len(err.strip().splitlines()) == 1, err
+        assert "--load-time" in err and "horizon" in err
+    code, out, _ = run_cli(capsys, *gains, "--load-time", "1.9995", "--json")
+    assert code == 0 and json.loads(out)["metrics"]["load_dip"] is not None  # last sample
+    code, out, _ = run_cli(capsys, *gains, "--load", "0", "--load-time", "50", "--json")
+    assert code == 0  # load 0: no load step asked for
+    with caplog.at_level("INFO", logger="drivetune.cli"):
+        code, out, _ = run_cli(capsys, *gains, "--t-end", "0.5", "--json")
+    assert code == 0 and len(json.loads(out)["t"]) == 1000
+    assert "this response has no load step" in caplog.text
