@@ -46,3 +46,21 @@ def json_file(option: str, path: str) -> Any:
         return read_file(path)
     except InvalidJson as exc:
         raise CliError(f"{option}: {exc}") from None
+
+
+def add_config_argument(parser: argparse.ArgumentParser) -> None:
+    """``--config KEY=VALUE[,...]``: the optimiser's configuration; it may be given more than
+    once (every occurrence counts; read them with :func:`config_text`)."""
+    parser.add_argument(
+        "--config",
+        action="append",
+        metavar="KEY=VALUE[,...]",
+        help="optimiser configuration, e.g. population=30 (may be repeated; a key given twice "
+        "is refused)",
+    )
+
+
+def config_text(occurrences: list[str] | None) -> str:
+    """Every ``--config`` given, as one comma-separated text for
+    :func:`drivetune.optimizers.parse_config_overrides` (which refuses a repeated key)."""
+    return ",".join(occurrences or [])

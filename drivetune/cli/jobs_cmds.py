@@ -18,7 +18,7 @@ from typing import Any
 from sqlalchemy import select
 
 from drivetune.cli import CliError
-from drivetune.cli.arguments import integer_in
+from drivetune.cli.arguments import add_config_argument, config_text, integer_in
 from drivetune.cli.output import emit_json, format_table
 from drivetune.cli.problem_file import add_problem_argument, structure_of
 from drivetune.engine.parameters import STRUCTURES
@@ -112,7 +112,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         help=f"objective evaluations per run (default {DEFAULT_BUDGET})",
     )
     p.add_argument("--seed", type=_non_negative, default=0, help="study seed (default 0)")
-    p.add_argument("--config", default="", help="optimiser configuration, e.g. population=30")
+    add_config_argument(p)
     p.add_argument("--name", help="a label stored with the study")
     p.add_argument("--db", help="store the study in this database and run it through the queue")
     p.add_argument("--json", action="store_true", help="print JSON")
@@ -154,7 +154,7 @@ def tune_submission(args: argparse.Namespace) -> Submission:
             "problem": problem if problem is not None else {"structure": structure},
             "optimizer": {
                 "name": args.optimizer,
-                "config": parse_config_overrides(args.config, args.optimizer),
+                "config": parse_config_overrides(config_text(args.config), args.optimizer),
             },
             "budget": {"max_evals": args.budget},
             "runs": args.runs,

@@ -11,7 +11,13 @@ from typing import Any
 from tqdm import tqdm
 
 from drivetune.cli import CliError
-from drivetune.cli.arguments import finite_number, integer_in, json_file
+from drivetune.cli.arguments import (
+    add_config_argument,
+    config_text,
+    finite_number,
+    integer_in,
+    json_file,
+)
 from drivetune.cli.output import emit_json, format_table
 from drivetune.engine.parameters import STRUCTURES
 from drivetune.jobs.models import RunStatus, StudyStatus
@@ -73,7 +79,7 @@ def _spec(args: argparse.Namespace) -> dict[str, Any]:
         "problem": {"structure": args.structure},
         "optimizer": {
             "name": optimizer,
-            "config": parse_config_overrides(args.config or "", optimizer),
+            "config": parse_config_overrides(config_text(args.config), optimizer),
         },
         "budget": {"max_evals": args.max_evals},
         "runs": 12 if args.runs is None else args.runs,
@@ -354,7 +360,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "--optimizer",
         help="optimiser name (default bioa, the paper's); auto gives the best gains",
     )
-    p.add_argument("--config", help="optimiser configuration, e.g. population=30")
+    add_config_argument(p)
     p.add_argument("--max-evals", "--budget", type=_positive, help="evaluation budget per run")
     p.add_argument("--runs", type=_positive, help="independent runs (default 12)")
     p.add_argument("--seed", type=int, help="the study's seed (default 0)")
