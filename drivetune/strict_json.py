@@ -17,7 +17,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-__all__ = ["MAX_DEPTH", "InvalidJson", "loads", "read_file"]
+__all__ = ["MAX_DEPTH", "InvalidJson", "decode_utf8", "loads", "read_file"]
 
 MAX_DEPTH = 32
 """Deepest nesting of arrays and objects accepted (a study needs 4)."""
@@ -73,6 +73,25 @@ def _check_tree(document: Any, whole: str) -> None:
             stack.extend((value, (*path, index)) for index, value in enumerate(node))
 
 
+def decode_utf8(raw: bytes, whole: str = "the body") -> str:
+    """The text of JSON bytes, which must be UTF-8 (RFC 8259 §8.1, for JSON exchanged between
+    systems: a UTF-16 or UTF-32 text is refused too); a leading byte order mark is ignored, as
+    the RFC lets a parser do (editors on Windows write one).
+
+    Raises
+    ------
+    InvalidJson
+        ``"<whole> is not UTF-8 text"``.
+    """
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise InvalidJson(f"{whole} is not UTF-8 text") from None
+    if "\x00" in text[:2]:  # JSON begins with ASCII: a NUL beside it is UTF-16 or UTF-32
+        raise InvalidJson(f"{whole} is not UTF-8 text (it looks like UTF-16 or UTF-32)")
+    return text
+
+
 def loads(text: str | bytes, *, constants: bool = False, whole: str = "the body") -> Any:
     """Decode JSON text, refusing what the module docstring lists.
 
@@ -118,10 +137,7 @@ def read_file(path: str | os.PathLike[str]) -> Any:
         raw = Path(path).read_bytes()
     except OSError as exc:
         raise InvalidJson(f"cannot read {path}: {exc.strerror or exc}") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise InvalidJson(f"{path} is not UTF-8 text") from None
+    text = decode_utf8(raw, whole=str(path))
     try:
         return loads(text, whole=str(path))
     except json.JSONDecodeError as exc:

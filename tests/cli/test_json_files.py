@@ -53,3 +53,18 @@ def test_a_file_refused_in_one_line_naming_option_file_and_fault(
     assert len(lines) == 1, err
     assert needle in lines[0] and str(path) in lines[0] and command.split()[-1] in lines[0], err
     assert "Traceback" not in err and "internal error" not in err
+
+
+@pytest.mark.parametrize("command", list(COMMANDS))
+def test_a_utf16_file_is_refused_and_a_utf8_byte_order_mark_is_ignored(
+    capsys, tmp_path: Path, command: str
+) -> None:
+    """The same encoding rule as an HTTP body (RFC 8259 §8.1): UTF-8 only, a leading byte order
+    mark ignored (Windows editors write one; it was refused as 'not valid JSON')."""
+    path = tmp_path / "input.json"
+    path.write_bytes('{"structure": 1, "structure": 2}'.encode("utf-16"))
+    code, _, err = run_cli(capsys, *COMMANDS[command], str(path))
+    assert code == 2 and "not UTF-8" in err, err
+    path.write_bytes(b"\xef\xbb\xbf" + b'{"structure": 1, "structure": 2}')
+    code, _, err = run_cli(capsys, *COMMANDS[command], str(path))
+    assert code == 2 and "duplicate key 'structure'" in err, err  # decoded past the mark

@@ -397,3 +397,32 @@ def test_docs_allow_their_cdn_and_only_their_own_inline_script(http: httpx.Clien
     digest = base64.b64encode(hashlib.sha256(inline[0]).digest()).decode()
     assert f"script-src https://cdn.jsdelivr.net 'sha256-{digest}';" in policy
     assert "'unsafe-inline'" not in policy.split("script-src")[1].split(";")[0]
+
+
+@pytest.mark.parametrize(
+    "raw",
+    [
+        pytest.param(b'{"name":"\xff"}', id="invalid-utf8"),
+        pytest.param('{"problem":{"structure":1}}'.encode("utf-16"), id="utf16"),
+        pytest.param('{"problem":{"structure":1}}'.encode("utf-32-le"), id="utf32"),
+    ],
+)
+def test_a_body_that_is_not_utf8_is_a_400_saying_so(
+    serve: ServeProcess, http: httpx.Client, raw: bytes
+) -> None:
+    """RFC 8259 §8.1: JSON exchanged between systems is UTF-8. An invalid byte got a generic
+    400 ("There was an error parsing the body") and a UTF-16 or UTF-32 body was decoded."""
+    headers = {"Content-Type": "application/json"}
+    body = _problem(http.post(f"{API}/studies", content=raw, headers=headers), 400)
+    assert "not UTF-8" in body["detail"], body
+    _assert_no_traceback(serve)
+
+
+def test_a_utf8_byte_order_mark_is_ignored(http: httpx.Client) -> None:
+    """RFC 8259 §8.1 lets a parser ignore a byte order mark; files get the same rule."""
+    response = http.post(
+        f"{API}/studies",
+        content=b"\xef\xbb\xbf" + json.dumps(STUDY).encode(),
+        headers={"Content-Type": "application/json"},
+    )
+    assert response.status_code == 202, response.text  # accepted, queued

@@ -1,6 +1,7 @@
 """Strict JSON request bodies (pure ASGI middleware): 400 for what ``json.loads`` lets through.
 
-Duplicate keys, lone UTF-16 surrogates and nesting beyond :data:`~drivetune.strict_json.MAX_DEPTH`
+Text that is not UTF-8 (RFC 8259 §8.1; a byte order mark is ignored), duplicate keys, lone
+UTF-16 surrogates and nesting beyond :data:`~drivetune.strict_json.MAX_DEPTH`
 (:mod:`drivetune.strict_json`, the decoder every file a command reads goes through too). A body
 the app would decode as JSON (a JSON media type, or none) is checked here before the route
 sees it, and refused with a 400 problem naming where the fault is; anything ``json.loads``
@@ -14,12 +15,12 @@ from starlette.exceptions import HTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from drivetune.service.api.limits import send_problem
-from drivetune.strict_json import InvalidJson, loads
+from drivetune.strict_json import InvalidJson, decode_utf8, loads
 
 
 def check_json_body(body: bytes) -> None:
-    """Refuse a body that decodes as JSON but has duplicate keys, lone surrogates or deep
-    nesting.
+    """Refuse a body that is not UTF-8, or that decodes as JSON but has duplicate keys, lone
+    surrogates or deep nesting.
 
     Parameters
     ----------
@@ -32,8 +33,9 @@ def check_json_body(body: bytes) -> None:
         Naming the fault and where it is. A body that is not JSON at all passes (the route's
         parser answers it), except one nested so deep that decoding it exhausts recursion.
     """
+    text = decode_utf8(body)  # UTF-8 only (RFC 8259 §8.1); a byte order mark is ignored
     try:
-        loads(body, constants=True)
+        loads(text, constants=True)
     except InvalidJson:
         raise
     except ValueError:  # not JSON (or a number of more than 4,300 digits): the route says so
