@@ -48,6 +48,16 @@ def json_file(option: str, path: str) -> Any:
         raise CliError(f"{option}: {exc}") from None
 
 
+def json_object_file(option: str, path: str) -> dict[str, Any]:
+    """:func:`json_file` for a file that must hold one JSON object (a study or bench spec)."""
+    from drivetune.cli import CliError
+
+    document = json_file(option, path)
+    if not isinstance(document, dict):
+        raise CliError(f"{option}: {path} must hold a JSON object")
+    return document
+
+
 def add_config_argument(parser: argparse.ArgumentParser) -> None:
     """``--config KEY=VALUE[,...]``: the optimiser's configuration; it may be given more than
     once (every occurrence counts; read them with :func:`config_text`)."""

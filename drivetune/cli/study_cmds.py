@@ -16,7 +16,7 @@ from drivetune.cli.arguments import (
     config_text,
     finite_number,
     integer_in,
-    json_file,
+    json_object_file,
 )
 from drivetune.cli.output import emit_json, format_table
 from drivetune.engine.parameters import STRUCTURES
@@ -66,9 +66,7 @@ def _spec(args: argparse.Namespace) -> dict[str, Any]:
                 f"--spec: the file is the whole study spec; {', '.join(given)} would be "
                 "ignored (put it in the file, or give the flags without --spec)"
             )
-        spec = json_file("--spec", args.spec)
-        if not isinstance(spec, dict):
-            raise CliError("--spec: the file must hold a JSON object")
+        spec = json_object_file("--spec", args.spec)
         return spec
     if args.structure is None or args.max_evals is None:
         raise CliError("give --spec FILE, or at least --structure and --max-evals")

@@ -9,7 +9,7 @@ import sys
 from typing import Any
 
 from drivetune.cli import CliError
-from drivetune.cli.arguments import integer_in, json_file
+from drivetune.cli.arguments import integer_in, json_object_file
 from drivetune.cli.output import emit_json
 from drivetune.cli.study_cmds import _call, _common
 from drivetune.engine.parameters import STRUCTURES
@@ -19,9 +19,7 @@ _positive = integer_in(1)
 
 def _create_body(args: argparse.Namespace) -> dict[str, Any]:
     if args.spec is not None:
-        body = json_file("--spec", args.spec)
-        if not isinstance(body, dict):
-            raise CliError("--spec: the file must hold a JSON object")
+        body = json_object_file("--spec", args.spec)
         return body
     if args.structure is None or args.torque_peak is None or args.shaft_torque_peak is None:
         raise CliError("give --spec FILE, or --structure, --torque-peak and --shaft-torque-peak")

@@ -68,3 +68,11 @@ def test_a_utf16_file_is_refused_and_a_utf8_byte_order_mark_is_ignored(
     path.write_bytes(b"\xef\xbb\xbf" + b'{"structure": 1, "structure": 2}')
     code, _, err = run_cli(capsys, *COMMANDS[command], str(path))
     assert code == 2 and "duplicate key 'structure'" in err, err  # decoded past the mark
+
+
+@pytest.mark.parametrize("command", ["study submit --spec", "bench-study create --spec"])
+def test_a_spec_that_is_not_an_object_names_the_file(capsys, tmp_path: Path, command: str) -> None:
+    path = tmp_path / "spec.json"
+    path.write_text("[1, 2]")
+    code, _, err = run_cli(capsys, *COMMANDS[command], str(path))
+    assert code == 2 and f"--spec: {path} must hold a JSON object" in err, err
