@@ -15,6 +15,7 @@ import sys
 from collections.abc import Callable
 from typing import Any
 
+from pydantic import ValidationError
 from sqlalchemy import select
 
 from drivetune.cli import CliError
@@ -37,7 +38,7 @@ from drivetune.jobs.runner import (
 )
 from drivetune.jobs.settings import get_settings
 from drivetune.jobs.signals import install_signal_handlers, restore_signal_handlers
-from drivetune.jobs.spec import parse_spec
+from drivetune.jobs.spec import StudySpec, parse_spec
 from drivetune.jobs.submission import InvalidProblem, Submission, validate_submission
 from drivetune.jobs.summary import StudySummary
 from drivetune.jobs.supervisor import run_workers
@@ -149,7 +150,41 @@ def tune_submission(args: argparse.Namespace) -> Submission:
     """Build and validate the study of ``drivetune tune`` from its arguments; the engine
     describes its problem once, in :func:`validate_submission`."""
     structure, problem = structure_of(args, describe=False)
-    spec = parse_spec(
+    try:
+        spec = _checked_spec(args, structure, problem)
+        return validate_submission(spec, get_settings())
+    except ValidationError as exc:  # a number beyond the service's limits: name the option
+        raise CliError(_option_error(exc)) from None
+    except InvalidProblem as exc:
+        if args.problem is None:
+            raise
+        raise CliError(f"--problem: {args.problem}: {exc}") from None
+
+
+_TUNE_OPTIONS = {
+    "budget.max_evals": "--budget",
+    "runs": "--runs",
+    "seed": "--seed",
+    "name": "--name",
+    "optimizer.config": "--config",
+}
+"""The spec fields ``tune`` sets from its options, for naming the option a refusal is about."""
+
+
+def _option_error(exc: ValidationError) -> str:
+    """The first refusal of a spec built from ``tune``'s options, naming the option (the value
+    is not echoed: it can be 10,000 characters long)."""
+    errors = exc.errors()
+    first = errors[0]
+    field = ".".join(str(part) for part in first["loc"])
+    option = _TUNE_OPTIONS.get(field, field or "the study")
+    message = first["msg"].removeprefix("Value error, ")
+    more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
+    return f"{option}: {message}{more}"
+
+
+def _checked_spec(args: argparse.Namespace, structure: int, problem: Any) -> StudySpec:
+    return parse_spec(
         {
             "problem": problem if problem is not None else {"structure": structure},
             "optimizer": {
@@ -162,12 +197,6 @@ def tune_submission(args: argparse.Namespace) -> Submission:
             "name": args.name,
         }
     )
-    try:
-        return validate_submission(spec, get_settings())
-    except InvalidProblem as exc:
-        if args.problem is None:
-            raise
-        raise CliError(f"--problem: {args.problem}: {exc}") from None
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:

@@ -1,0 +1,30 @@
+"""``tune`` numbers beyond the service's limits are refused naming the option, in the CLI's own
+words — not pydantic's ``1 validation error for StudySpec … For further information visit
+https://errors.pydantic.dev/…`` echoing the value and naming the spec field."""
+
+from __future__ import annotations
+
+import pytest
+
+from tests.helpers.cli import run_cli
+
+TUNE = ["tune", "--structure", "1", "--optimizer", "random"]
+
+
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [
+        ("--budget", "99999999999999999999"),
+        ("--runs", "99999999999"),
+        ("--seed", "99999999999999999999999"),
+        ("--name", "n" * 10_000),
+    ],
+)
+def test_a_number_beyond_the_limits_names_the_option(capsys, option: str, value: str) -> None:
+    args = {"--budget": "16", "--runs": "1", option: value}
+    argv = [*TUNE, *(item for pair in args.items() for item in pair)]
+    code, out, err = run_cli(capsys, *argv)
+    lines = err.strip().splitlines()
+    assert code == 2 and out == "" and len(lines) == 1, err
+    assert lines[0].startswith(f"drivetune tune: error: {option}: "), err
+    assert "pydantic" not in err and "StudySpec" not in err and value not in err, err
