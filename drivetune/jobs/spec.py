@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import unicodedata
 from typing import Annotated, Any
 
@@ -81,6 +82,22 @@ JsonScalar = (
 ConfigValue = JsonScalar | Annotated[list[JsonScalar], Field(max_length=64)]
 
 
+def _first_non_finite(value: Any) -> tuple[tuple[str, ...], float] | None:
+    """The path and value of the first NaN or infinity in a JSON value (without recursion)."""
+    stack: list[tuple[Any, tuple[str, ...]]] = [(value, ())]
+    while stack:
+        node, path = stack.pop()
+        if isinstance(node, float) and not math.isfinite(node):
+            return path, node
+        if isinstance(node, dict):
+            stack.extend((item, (*path, str(key))) for key, item in reversed(node.items()))
+        elif isinstance(node, list):
+            stack.extend(
+                (item, (*path, str(index))) for index, item in reversed(list(enumerate(node)))
+            )
+    return None
+
+
 def _storable_problem(value: dict[str, Any]) -> dict[str, Any]:
     """The spec's rules for a problem beyond its size: a structure (the engine's rule), a
     bounded depth, finite UTF-8 JSON; raise an :class:`InvalidJobArgument` naming the field."""
@@ -91,6 +108,12 @@ def _storable_problem(value: dict[str, Any]) -> dict[str, Any]:
     if _depth(value) > MAX_PROBLEM_DEPTH:
         raise InvalidJobArgument(
             "problem", f"must be nested at most {MAX_PROBLEM_DEPTH} levels deep"
+        )
+    non_finite = _first_non_finite(value)
+    if non_finite is not None:  # JSON has no NaN or infinity: name the number, not the problem
+        path, number = non_finite
+        raise InvalidJobArgument(
+            ".".join(("problem", *path)), f"must be a finite number, got {number!r}"
         )
     try:  # stored as UTF-8 JSON: a lone surrogate (not text) cannot be
         json.dumps(value, allow_nan=False, ensure_ascii=False).encode("utf-8")

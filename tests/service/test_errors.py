@@ -77,6 +77,34 @@ def test_malformed_json_and_wrong_types_are_validation_problems(client: TestClie
     assert all(set(e) == {"loc", "msg", "type"} for e in errors)  # the input is never echoed
 
 
+@pytest.mark.parametrize(
+    ("text", "loc", "words"),
+    [
+        ('{"structure":1,"plant":{"T1":NaN}}', ["problem", "plant", "T1"], "finite"),
+        ('{"structure":1,"bounds":{"kp":[0,1e999]}}', ["problem", "bounds", "kp", "1"], "inf"),
+        ('{"structure":7}', ["problem", "structure"], "must be 1, 2 or 3"),
+    ],
+    ids=["nan", "overflow", "structure"],
+)
+def test_a_fault_inside_the_problem_is_located_where_it_is(
+    client: TestClient, db_url: str, text: str, loc: list[str], words: str
+) -> None:
+    """A non-finite number deep in ``problem`` (or its structure) is named by its own path, as
+    the engine's refusals are (``problem.plant.T1``) — it was located only as ``body.problem``,
+    with pydantic's ``Value error,`` and the serialiser's words ("Out of range float values are
+    not JSON compliant")."""
+    spec = '{"optimizer":{"name":"random"},"budget":{"max_evals":100},"runs":1,"problem":'
+    response = client.post(
+        f"{API}/studies", content=spec + text + "}", headers={"Content-Type": "application/json"}
+    )
+    body = assert_problem(response, 422)
+    assert body["errors"][0]["loc"] == loc, body
+    assert body["detail"].startswith(".".join(loc) + ": "), body
+    assert words in body["detail"] and "Value error" not in body["detail"], body
+    assert "JSON compliant" not in body["detail"], body
+    assert count_rows(db_url) == (0, 0)
+
+
 def test_path_and_query_validation(client: TestClient) -> None:
     assert_problem(client.get(f"{API}/studies/0"), 422)
     assert_problem(client.get(f"{API}/studies/abc"), 422)

@@ -123,15 +123,20 @@ def _loc(parts: Iterable[Any]) -> list[str | int]:
 def field_errors(
     raw: Iterable[Mapping[str, Any]], prefix: tuple[str, ...] = ()
 ) -> list[dict[str, Any]]:
-    """Reduce pydantic errors to ``{loc, msg, type}`` (the submitted input is never echoed)."""
-    return [
-        {
-            "loc": _loc((*prefix, *error.get("loc", ()))),
-            "msg": str(error.get("msg", "invalid")),
-            "type": str(error.get("type", "value_error")),
-        }
-        for error in raw
-    ]
+    """Reduce pydantic errors to ``{loc, msg, type}`` (the submitted input is never echoed); an
+    error a validator raised as a :class:`FieldError` is located at the field it names (a
+    dotted path from the body's top), with its own words."""
+    reduced = []
+    for error in raw:
+        raised = error.get("ctx", {}).get("error")
+        if isinstance(raised, FieldError) and raised.field:
+            loc, msg = (*prefix, *raised.field.split(".")), raised.detail
+        else:
+            loc, msg = (*prefix, *error.get("loc", ())), str(error.get("msg", "invalid"))
+        reduced.append(
+            {"loc": _loc(loc), "msg": msg, "type": str(error.get("type", "value_error"))}
+        )
+    return reduced
 
 
 def _summary(errors: list[dict[str, Any]]) -> str:
