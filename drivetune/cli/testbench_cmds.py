@@ -68,7 +68,14 @@ def _cmd_create(args: argparse.Namespace) -> int:
         print(
             f"bench study {study['id']} created; bench token (shown once): {study['bench_token']}"
         )
-        print(f"model optimum: {study['model']['gains']} (model J {study['model']['J']:.6g})")
+        model = study["model"]
+        if model["J"] is None:  # a worker tunes the model after creation (docs/bench-studies.md)
+            print(
+                "model: a worker is tuning it; follow the study with drivetune bench-study "
+                f"status {study['id']}"
+            )
+        else:
+            print(f"model optimum: {model['gains']} (model J {model['J']:.6g})")
     return 0
 
 

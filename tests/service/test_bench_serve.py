@@ -316,6 +316,13 @@ def test_a_bench_the_gate_must_refuse_gets_no_experiment(
     )
     assert created.returncode == 0, created.stderr
     study = json.loads(created.stdout)
+    as_text = subprocess.run(
+        [*cli, "create", "--spec", str(spec), *common], capture_output=True, text=True
+    )
+    assert as_text.returncode == 0, as_text.stderr  # the model is still being tuned: no J yet
+    first, second = as_text.stdout.strip().splitlines()
+    assert " created; bench token (shown once): " in first
+    assert second.startswith("model: a worker is tuning it") and "bench-study status" in second
     output = run_testbench(server, study, bench_file, "bench-pc")
     assert "ran 0 trial(s)" in output and "refused" in output
     view = read(server, study["id"])
