@@ -52,8 +52,11 @@ class _RowByRow(Exception):
 
 
 def gain_columns(path: str, header: list[str], structure: int) -> list[int]:
-    """Column index of each gain in the CSV header; unknown or missing gains raise."""
+    """Column index of each gain in the CSV header; unknown, repeated or missing gains raise."""
     names = GAIN_NAMES[structure]
+    repeated = [name for index, name in enumerate(header) if name in header[:index]]
+    if repeated:
+        raise CliError(f"{path}: column {repeated[0]!r} given twice")
     unknown = sorted(set(header) - set(names))
     missing = [n for n in names if n not in header]
     if unknown:
@@ -67,16 +70,22 @@ def gain_columns(path: str, header: list[str], structure: int) -> list[int]:
 
 def read_by_row(path: str, structure: int) -> np.ndarray:
     """The CSV's candidates read with the csv module; a bad value raises naming its line."""
-    names = GAIN_NAMES[structure]
     try:
         with Path(path).open(newline="") as handle:
-            reader = csv.DictReader(handle)
-            gain_columns(path, [h.strip() for h in (reader.fieldnames or [])], structure)
+            reader = csv.reader(handle)
+            header = [h.strip() for h in next(reader, [])]
+            columns = gain_columns(path, header, structure)
             rows = []
-            for line, row in enumerate(reader, start=2):
-                clean = {k.strip(): v for k, v in row.items() if k is not None}
+            for row in reader:
+                if not row:  # a blank line
+                    continue
+                line = reader.line_num
+                if len(row) != len(header):
+                    raise CliError(
+                        f"{path}: line {line}: {len(row)} values, the header names {len(header)}"
+                    )
                 try:
-                    rows.append([finite_number((clean[n] or "").strip()) for n in names])
+                    rows.append([finite_number(row[column].strip()) for column in columns])
                 except argparse.ArgumentTypeError as exc:
                     raise CliError(f"{path}: line {line}: {exc}") from None
     except OSError as exc:

@@ -46,6 +46,26 @@ def test_bad_rows_are_named_by_line(capsys, tmp_path, body, needle):
     assert code == 2 and out == "" and needle in err and len(err.strip().splitlines()) == 1
 
 
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [
+        ("kp,ki,k1,k4,kp\n30,155,0.17,0.0005,3\n", "column 'kp' given twice"),
+        ('kp,ki,k1,k4,kp\n30,155,0.17,0.0005,3\n"30",155,0.17,0.0005,3\n', "given twice"),
+        ("kp,ki,k1,k4\n30,155,0.17,0.0005,9\n", "line 2: 5 values, the header names 4"),
+        ('kp,ki,k1,k4\n30,155,0.17,0.0005\n"30",155,0.17\n', "line 3: 3 values, the header"),
+    ],
+    ids=["repeated", "repeated-row-by-row", "long-row", "short-row-by-row"],
+)
+def test_a_repeated_column_or_a_row_of_the_wrong_length_is_refused(capsys, tmp_path, text, needle):
+    """Both readers refuse them alike: a repeated column was read as its first occurrence by
+    the fast reader and its last by the row reader (so a row's J depended on whether another
+    row was quoted), and the row reader dropped a row's extra values."""
+    path = tmp_path / "bad.csv"
+    path.write_text(text)
+    code, out, err = run_cli(capsys, "objective", "--structure", "1", "--candidates", str(path))
+    assert code == 2 and out == "" and needle in err and len(err.strip().splitlines()) == 1, err
+
+
 def test_streamed_json_is_the_plain_json_and_threads_do_not_change_it(capsys, candidates_csv):
     path, X = candidates_csv
     outputs = []
