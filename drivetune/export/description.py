@@ -96,6 +96,16 @@ unstable run used to export as C/JSON/Python without a word). Refusing would hid
 coefficients from the user studying why the run is unstable; the warning cannot be missed."""
 
 
+def rate_warning(Ts: float, tuned_Ts: float) -> str:
+    """The warning for gains stable at the sample time they were tuned at but flagged unstable
+    (eq. 23's flags on the same problem) at the export's ``Ts``."""
+    return (
+        f"these gains, tuned at Ts = {tuned_Ts:g} s, are flagged unstable at this export's "
+        f"Ts = {Ts:g} s (the same problem sampled at that rate): do not deploy this controller "
+        "at this rate"
+    )
+
+
 @dataclass(frozen=True)
 class ControllerDescription:
     """Everything an implementation of one tuned controller needs (see the module docstring).
@@ -126,13 +136,17 @@ class ControllerDescription:
     tuned_Ts: float
     source: tuple[tuple[str, str], ...]
     stable: bool
+    stable_at_Ts: bool = True
     version: str = drivetune.__version__
     citation: str = CITATION
 
     @property
     def warning(self) -> str | None:
-        """What every rendering and the CLI say about gains flagged unstable; None if stable."""
-        return None if self.stable else UNSTABLE_WARNING
+        """What every rendering and the CLI say about gains flagged unstable where they were
+        tuned, or at the export's sample time; None if stable at both."""
+        if not self.stable:
+            return UNSTABLE_WARNING
+        return None if self.stable_at_Ts else rate_warning(self.Ts, self.tuned_Ts)
 
     @property
     def gain_dict(self) -> dict[str, float]:
@@ -291,7 +305,20 @@ def describe_controller(
         tuned_Ts=problem.scenario.Ts,
         source=tuple((str(k), str(v)) for k, v in (source or {}).items()),
         stable=bool(problem.evaluate(x[None, :]).stable[0]) if stable is None else stable,
+        stable_at_Ts=_stable_at(problem, x, Ts),
     )
+
+
+def _stable_at(problem: Problem, x: np.ndarray, Ts: float) -> bool:
+    """Whether eq. (23)'s flags find the gains stable on ``problem`` sampled every ``Ts``
+    (True without evaluating when ``Ts`` is the problem's own)."""
+    if Ts == problem.scenario.Ts:
+        return True
+    try:
+        at_rate = problem.with_changes(scenario=replace(problem.scenario, Ts=Ts))
+    except FieldError as exc:  # the engine refuses that rate for this problem
+        raise ExportError("ts", f"the problem cannot be sampled at {Ts!r} s: {exc}") from None
+    return bool(at_rate.evaluate(x[None, :]).stable[0])
 
 
 def _rows(matrix: np.ndarray) -> tuple[tuple[float, ...], ...]:

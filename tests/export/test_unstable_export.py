@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from drivetune.cli import main
@@ -54,3 +55,25 @@ def test_the_cli_says_so_in_one_line(capsys: pytest.CaptureFixture[str], tmp_pat
     ]
     assert main([*args, "--gains", STABLE]) == 0
     assert "warning" not in capsys.readouterr().err
+
+
+def test_gains_unstable_at_the_export_rate_are_flagged_and_warned(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """Stable where they were tuned (0.5 ms) but unstable at ``--ts 0.1``: the engine's flags on
+    the same problem at that rate say so; the export said ``"stable": true`` without a word."""
+    at_rate = Problem.from_dict({"structure": 1, "scenario": {"Ts": 0.1}})
+    assert not at_rate.evaluate(np.array([list(gains(STABLE).values())])).stable[0]
+    d = describe_controller(1, gains(STABLE), Ts=0.1)
+    assert d.stable is True and d.stable_at_Ts is False and d.warning is not None
+    assert "0.1 s" in d.warning and "0.0005 s" in d.warning and d.warning != UNSTABLE_WARNING
+    same_rate = describe_controller(1, gains(STABLE), Ts=0.0005)
+    assert same_rate.stable_at_Ts is True and same_rate.warning is None
+    args = ["export", "--structure", "1", "--format", "json", "--out", str(tmp_path)]
+    assert main([*args, "--gains", STABLE, "--ts", "0.1"]) == 0
+    err = capsys.readouterr().err
+    assert f"drivetune export: warning: {d.warning}" in err.splitlines()
+    doc = json.loads((tmp_path / "drivetune_ctrl.json").read_text())
+    assert doc["stable"] is False and doc["warning"] == d.warning
+    stored = describe_controller(1, gains(STABLE), Ts=0.1, stable=True)  # a stored run's flag
+    assert stored.stable_at_Ts is False and stored.warning == d.warning
