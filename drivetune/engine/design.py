@@ -6,10 +6,12 @@ does (MODEL.md section 2). Coefficients are returned highest power first (``nump
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 import numpy as np
 
+from drivetune.engine.errors import EngineError
 from drivetune.engine.parameters import Plant, check_finite, check_structure
 
 
@@ -32,6 +34,26 @@ def pole_placement_gains(
     omega = check_finite("omega", omega, positive=True)
     xi = check_finite("xi", xi, positive=True)
     plant = plant or Plant()
+    try:
+        gains = _placed(structure, omega, xi, plant, t2_scale)
+    except (OverflowError, ZeroDivisionError):  # ``omega**4``, or T2 rounded to zero
+        gains = {"kp": math.inf}
+    if not all(math.isfinite(value) for value in gains.values()):
+        T2 = plant.T2(t2_scale)
+        field = "t2_scale" if T2 == 0.0 or not math.isfinite(1.0 / T2) else "omega"
+        field = "xi" if field == "omega" and xi > omega else field
+        raise EngineError(
+            field,
+            f"omega = {omega:g}, xi = {xi:g} at t2_scale = {t2_scale:g} place the poles with "
+            "gains that are not finite numbers (beyond the float range)",
+        )
+    return gains
+
+
+def _placed(
+    structure: int, omega: float, xi: float, plant: Plant, t2_scale: float
+) -> dict[str, float]:
+    """Eqs. (9)-(16) as written (may overflow)."""
     T1, T2, Tc = plant.T1, plant.T2(t2_scale), plant.Tc
     kp = 4.0 * xi * omega**3 * T1 * T2 * Tc  # eq. (9)
     ki = omega**4 * T1 * T2 * Tc  # eq. (10)

@@ -70,3 +70,21 @@ def test_pole_placement_rejects_bad_input():
         pole_placement_gains(1, -1.0, 0.7)
     with pytest.raises(ValueError, match="xi"):
         pole_placement_gains(1, 30.0, float("nan"))
+
+
+@pytest.mark.parametrize(
+    ("structure", "omega", "xi", "t2_scale"),
+    [
+        (1, 1e100, 0.7, 1.0),
+        (1, 30.0, 1e200, 1.0),
+        (2, 1e80, 0.7, 1.0),
+        (2, 30.0, 0.7, 1e-320),
+        (1, 30.0, 0.7, 5e-324),
+    ],
+)
+def test_pole_placement_refuses_gains_beyond_the_float_range(structure, omega, xi, t2_scale):
+    """``omega ** 3`` overflowed as an OverflowError (the CLI's "internal error"), or gave gains
+    of infinity without a word: gains that are not finite numbers are refused."""
+    with pytest.raises(ValueError, match="finite") as refused:
+        pole_placement_gains(structure, omega, xi, t2_scale=t2_scale)
+    assert getattr(refused.value, "field", None) in ("omega", "xi", "t2_scale")
