@@ -35,6 +35,30 @@ def finite_number(text: str) -> float:
     return value
 
 
+def positive_number(text: str) -> float:
+    """An argparse type: a finite number > 0 (a time to wait, a rate)."""
+    value = finite_number(text)
+    if value <= 0.0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
+    return value
+
+
+def engine_field(name: str) -> Callable[[str], float]:
+    """An argparse type: a number inside the engine's range of ``name``
+    (:data:`drivetune.engine.parameters.FIELD_RANGES`, the rule a problem file meets too)."""
+
+    def parse(text: str) -> float:
+        from drivetune.engine.errors import EngineError
+        from drivetune.engine.parameters import check_range
+
+        try:
+            return check_range(name, finite_number(text))
+        except EngineError as exc:
+            raise argparse.ArgumentTypeError(f"{exc.detail} ({name})") from None
+
+    return parse
+
+
 def json_file(option: str, path: str) -> Any:
     """Read the JSON file given to ``option`` as strictly as an HTTP body is
     (:func:`drivetune.strict_json.read_file`); a refusal is one :class:`~drivetune.cli.CliError`

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from drivetune.cli.arguments import finite_number, integer_in
+from drivetune.cli.arguments import engine_field, finite_number, integer_in
 from drivetune.cli.candidates import score_candidates
 from drivetune.cli.output import ScoresJsonWriter, emit_json, format_table
 from drivetune.cli.problem_file import add_problem_argument, structure_of
@@ -470,9 +470,12 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     p.add_argument("--omega-to", type=finite_number, default=300.0)
     p.add_argument("--steps", type=int, default=10)
     p.add_argument(
-        "--noise", type=finite_number, default=0.02, help="σ of the speed-measurement noise (p.u.)"
+        "--noise",
+        type=engine_field("scenario.noise_sigma"),
+        default=0.02,
+        help="σ of the speed-measurement noise (p.u.)",
     )
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=integer_in(0), default=0)
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(handler=_cmd_observer, fast_exit=True)
 

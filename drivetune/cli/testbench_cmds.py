@@ -9,7 +9,7 @@ import sys
 from typing import Any
 
 from drivetune.cli import CliError
-from drivetune.cli.arguments import integer_in, json_object_file
+from drivetune.cli.arguments import integer_in, json_object_file, positive_number
 from drivetune.cli.output import emit_json
 from drivetune.cli.study_cmds import _call, _common
 from drivetune.engine.parameters import STRUCTURES
@@ -154,6 +154,11 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     p.add_argument("--token", required=True, help="the study's bench token")
     p.add_argument("--bench", required=True, help="JSON file of the simulated drive")
     p.add_argument("--client-id", default="testbench", help="this bench's name in the leases")
-    p.add_argument("--seed", type=int, default=0, help="seed of the measurement noise")
-    p.add_argument("--poll-seconds", type=float, default=1.0)
+    p.add_argument("--seed", type=integer_in(0), default=0, help="seed of the measurement noise")
+    p.add_argument(
+        "--poll-seconds",
+        type=positive_number,
+        default=1.0,
+        help="wait between polls while the study computes (s, default 1)",
+    )
     p.set_defaults(handler=_cmd_testbench)

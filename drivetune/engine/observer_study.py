@@ -23,6 +23,7 @@ from drivetune.engine.parameters import (
     ObserverDiscretisation,
     Plant,
     check_finite,
+    check_range,
     sample_count,
 )
 
@@ -64,6 +65,7 @@ def observer_tradeoff(
     omegas = np.asarray(omegas, dtype=np.float64)
     if omegas.ndim != 1 or omegas.size == 0:
         raise EngineError("omegas", "need at least one observer bandwidth")
+    noise_sigma = check_range("scenario.noise_sigma", noise_sigma)
     horizon = check_finite("horizon", horizon, positive=True)
     transient = check_finite("transient", transient, nonneg=True)
     if transient >= horizon:
