@@ -75,6 +75,12 @@ CITATION = (
 )
 
 
+MAX_GROWTH = 100.0
+"""Largest size of the growth factor l and of the weather P1: a specimen grown that far past
+the best point is clipped to the box's walls whatever the factor, and factors near the float
+range overflow to NaN (a candidate that is not a number)."""
+
+
 @dataclasses.dataclass(frozen=True)
 class Config(OptimizerConfig):
     """BiOA parameters; every field beyond ``population`` is a reconstruction choice."""
@@ -118,14 +124,24 @@ class Config(OptimizerConfig):
         "Growth update: 'literal' X + P1*|l*Xbest - X|, 'attraction' X + P1*(l*Xbest - X), "
         "'step' X + P1*l*(Xbest - X).",
     )
-    growth_factor_min: float = option(0.0, "Lower end of the growth factor l (per coordinate).")
-    growth_factor_max: float = option(2.0, "Upper end of the growth factor l (per coordinate).")
+    growth_factor_min: float = option(
+        0.0,
+        "Lower end of the growth factor l (per coordinate).",
+        minimum=-MAX_GROWTH,
+        maximum=MAX_GROWTH,
+    )
+    growth_factor_max: float = option(
+        2.0,
+        "Upper end of the growth factor l (per coordinate).",
+        minimum=-MAX_GROWTH,
+        maximum=MAX_GROWTH,
+    )
     weather: Literal["random", "distance"] = option(
         "random",
         "Weather adaptation P1: U(0, weather_max) per specimen ('random'), or that times the "
         "specimen's distance to X_best over the largest such distance ('distance').",
     )
-    weather_max: float = option(2.0, "Upper end of P1.", exclusive_minimum=0.0)
+    weather_max: float = option(2.0, "Upper end of P1.", exclusive_minimum=0.0, maximum=MAX_GROWTH)
     growth_acceptance: Literal["greedy", "always"] = option(
         "greedy", "Keep a grown specimen only when it improves ('greedy') or always ('always')."
     )

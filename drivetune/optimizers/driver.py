@@ -122,6 +122,19 @@ class WithLimits:
         return self.objective(X)
 
 
+def _candidates(X: np.ndarray) -> np.ndarray:
+    """A copy of a batch the objective may keep; a candidate that is not a finite number (an
+    optimiser's arithmetic overflowed) raises naming the candidates."""
+    batch = np.array(X, dtype=np.float64, order="C")
+    if not np.isfinite(batch).all():
+        raise OptimizerError(
+            "candidates",
+            "the optimiser proposed a candidate that is not a finite number (its configuration "
+            "may drive its steps beyond the float range)",
+        )
+    return batch
+
+
 BoundsLike = Sequence[tuple[float, float]] | np.ndarray
 """A sequence of ``(lo, hi)`` pairs or an array of shape ``(d, 2)``."""
 
@@ -423,7 +436,7 @@ class RunState:
         k = min(n, self.remaining)
         if k == 0:
             return f
-        batch = np.array(X[:k], dtype=np.float64, order="C")  # a copy the objective may keep
+        batch = _candidates(X[:k])
         raw = self._objective(batch)
         if isinstance(raw, Constrained):
             self._constrained = True
@@ -472,7 +485,7 @@ class RunState:
         k = min(X.shape[0], self.remaining)
         if k == 0:
             return np.zeros((0, 0)), np.zeros(0)
-        batch = np.array(X[:k], dtype=np.float64, order="C")
+        batch = _candidates(X[:k])
         raw = self._objective(batch)
         if not isinstance(raw, MultiObjective):
             raise OptimizerError(

@@ -96,6 +96,9 @@ def test_wrong_type_of_population_is_named(name: str, value: object) -> None:
         ("bioa", {"seed_rate_min": 0.5, "seed_rate_max": 0.2}, "seed_rate_max"),
         ("bioa", {"growth_factor_min": 1.5, "growth_factor_max": 1.0}, "growth_factor_max"),
         ("bioa", {"growth_rule": "absolute"}, "growth_rule"),
+        ("bioa", {"growth_factor_min": 1e308, "growth_factor_max": 1e308}, "growth_factor_min"),
+        ("bioa", {"growth_factor_max": 1e308}, "growth_factor_max"),
+        ("bioa", {"weather_max": 1e308}, "weather_max"),
         ("bioa", {"seed_weight": -0.1}, "seed_weight"),
         ("random", {"batch_size": 2.5}, "batch_size"),
     ],
@@ -288,3 +291,24 @@ class TestConfigOverrides:
         overrides = parse_config_overrides("population=-4", "gwo")
         with pytest.raises(OptimizerError, match="^population: must be >= 3"):
             run("gwo", config=overrides)
+
+
+def test_a_candidate_that_is_not_finite_is_refused_before_the_objective_sees_it() -> None:
+    """An optimiser whose arithmetic overflows (a configuration beyond its range) hands the
+    driver NaN: refused naming the candidates, not scored into the engine's 'kp: must be
+    finite' after the run's work."""
+    from drivetune.optimizers.driver import RunState
+
+    seen: list[np.ndarray] = []
+
+    def objective(X: np.ndarray) -> np.ndarray:
+        seen.append(X)
+        return np.zeros(len(X))
+
+    state = RunState(
+        objective, [(0.0, 1.0)] * 2, budget=Budget(64), rng=np.random.default_rng(0),
+        config=REGISTRY["random"].config_class(),
+    )  # fmt: skip
+    with pytest.raises(OptimizerError, match="^candidates: .*not a finite number"):
+        state.evaluate(np.array([[0.5, np.nan], [0.1, 0.2]]))
+    assert seen == []
