@@ -110,7 +110,8 @@ def _print_study(study: dict[str, Any]) -> None:
             ordered = sorted((ref["gains"] or {}).items(), key=lambda item: _gain_order(item[0]))
             gains = ", ".join(f"{k}={v:.6g}" for k, v in ordered)
             label = key.replace("_", " ")
-            print(f"{label}: index {ref['index']} (run {ref['id']}), J {ref['J']:.6g}, {gains}")
+            number = ref["index"] + 1  # from 1, as export --run, tune and Table 1 number runs
+            print(f"{label}: run {number} (id {ref['id']}), J {ref['J']:.6g}, {gains}")
 
 
 def _output(args: argparse.Namespace, payload: Any, show: Any) -> int:
@@ -198,7 +199,8 @@ def _cmd_runs(args: argparse.Namespace) -> int:
         gains = run["gains"] or {}
         nominal = (run["metrics"] or {}).get("T2n") or {}
         rows.append(
-            [run["index"], run["status"], *(gains.get(n) for n in names), run["J"], run["nfev"]]
+            [run["index"] + 1, run["status"], *(gains.get(n) for n in names), run["J"]]
+            + [run["nfev"]]
             + [nominal.get("rmse_track"), nominal.get("itae_track"), run["stable"]]
         )
     headers = ["run", "status", *names, "J", "nfev", "RMSE T2n", "ITAE T2n", "stable"]
@@ -225,7 +227,7 @@ def _cmd_leaderboard(args: argparse.Namespace) -> int:
     names = sorted({n for e in entries for n in (e["gains"] or {})}, key=_gain_order)
     print(f"Structure {board['structure']}, problem {board['problem_hash'][:12]}…")
     rows = [
-        [e["rank"], e["study_id"], e["optimizer"], e["run_index"], e["J"], e["feasible"]]
+        [e["rank"], e["study_id"], e["optimizer"], e["run_index"] + 1, e["J"], e["feasible"]]
         + [(e["gains"] or {}).get(n) for n in names]
         for e in entries
     ]

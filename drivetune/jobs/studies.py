@@ -313,12 +313,12 @@ def _close_study(session: Session, study: Study, counts: dict[str, int], now: da
     log_after_commit(
         session,
         log,
-        "study %d %s: %d/%d runs succeeded, best %s %s, preferred run %s",
+        "study %d %s: %d/%d runs succeeded, best %s %s, preferred run %s (numbered from 1)",
         study.id,
         status.value,
         len(candidates),
         study.n_runs,
         summary.measure,
         summary.best,
-        study.preferred_run_index,
+        None if study.preferred_run_index is None else study.preferred_run_index + 1,
     )

@@ -96,6 +96,32 @@ def check_runs(runs: list[dict], structure: int) -> None:
         assert run["stability"] is not None and isinstance(run["stable"], bool)
 
 
+def check_run_numbers(url: str, data: Path, study_id: int, board: list[dict]) -> None:  # S3
+    """The text of ``study show``, ``study runs`` and ``study leaderboard`` numbers runs from 1,
+    as ``export --run N``, ``tune`` and Table 1 do: the number ``show`` prints for the best run
+    exports the best run (it printed the run's database id, which exported another run)."""
+    study = cli(url, "show", str(study_id))
+    best = study["best_run"]
+    shown = cli(url, "show", str(study_id), as_json=False)
+    (line,) = [text for text in shown.splitlines() if text.startswith("best run: ")]
+    assert line.startswith(f"best run: run {best['index'] + 1} (id {best['id']}), J "), line
+    out = data / f"export-{study_id}"
+    subprocess.run(
+        [*drivetune_command(), "export", "--study", str(study_id), "--run", str(best["index"] + 1),
+         "--format", "json", "--db", f"sqlite:///{data / 'drivetune.sqlite'}", "--out", str(out)],
+        capture_output=True, text=True, check=True,
+    )  # fmt: skip
+    exported = json.loads((out / "drivetune_ctrl.json").read_text())["gains"]
+    assert {name: q["value"] for name, q in exported.items()} == best["gains"]
+    table = cli(url, "runs", str(study_id), as_json=False).splitlines()
+    assert [row.split()[0] for row in table[2:]] == [str(n) for n in range(1, RUNS + 1)]
+    assert best["id"] != best["index"] + 1  # a second study: a run's id is not its number
+    ranked = cli(url, "leaderboard", "--structure", "3", as_json=False).splitlines()
+    first = ranked[3].split()  # a title line, the header, its rule, then rank 1
+    assert first[:4] == ["1", str(board[0]["study_id"]), board[0]["optimizer"],
+                         str(board[0]["run_index"] + 1)]  # fmt: skip
+
+
 def test_paper_study_end_to_end_and_after_a_restart(tmp_path: Path) -> None:
     data = tmp_path / "data"
     server = ServeProcess(data, workers=2, env=ENV)
@@ -161,6 +187,7 @@ def test_paper_study_end_to_end_and_after_a_restart(tmp_path: Path) -> None:
 
         assert cli(url, "show", str(ids["s3"])) == before["study s3"]
         assert len(cli(url, "runs", str(ids["s1"]))) == RUNS
+        check_run_numbers(url, data, ids["s3"], before["leaderboard 3"]["entries"])
         assert cli(url, "compare", str(ids["s1"]), str(ids["pso"])) == compared
         assert cli(url, "leaderboard", "--structure", "1") == before["leaderboard 1"]
         submitted = cli(url, "submit", "--structure", "2", "--max-evals", "200", "--runs", "2")
