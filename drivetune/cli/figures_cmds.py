@@ -36,6 +36,7 @@ def load_study_figure_data(db_url: str | None, study_id: int) -> StudyFigureData
                 structure=study.structure,
                 optimizer=study.optimizer,
                 preferred_index=study.preferred_run_index,
+                measure="hypervolume" if study.problem.get("objectives") else "J",
                 runs=[
                     RunFigureData(
                         index=run.index,

@@ -54,6 +54,9 @@ class StudyFigureData:
     optimizer: str
     runs: list[RunFigureData] = field(default_factory=list)
     preferred_index: int | None = None
+    measure: str = "J"
+    """What the runs' histories hold: ``"J"``, or ``"hypervolume"`` (negated) for a
+    multi-objective study (its summary's ``measure``)."""
 
     @property
     def preferred(self) -> RunFigureData:
@@ -183,7 +186,9 @@ def study_figures(study: StudyFigureData, out_dir: Path) -> list[Path]:
     paths += _save(fig, out_dir, "table1_J_distribution")
     # convergence: best-so-far J against evaluations
     fig = convergence_figure(
-        [(f"run {run.index + 1}", run.history) for run in study.runs], "convergence of every run"
+        [(f"run {run.index + 1}", run.history) for run in study.runs],
+        "convergence of every run",
+        measure=study.measure,
     )
     paths += _save(fig, out_dir, "convergence")
     return paths + gain_figures(study.structure, study.preferred.gains, out_dir)

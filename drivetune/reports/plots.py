@@ -43,16 +43,21 @@ def response_figure(response: Response, title: str) -> Figure:
     return fig
 
 
-def convergence_figure(runs: Sequence[tuple[str, History]], title: str) -> Figure:
-    """Best-so-far J against objective evaluations, one line per labelled run history."""
+def convergence_figure(
+    runs: Sequence[tuple[str, History]], title: str, measure: str = "J"
+) -> Figure:
+    """Best-so-far J against objective evaluations, one line per labelled run history (log
+    axis); with ``measure="hypervolume"`` (a multi-objective study, whose histories hold the
+    negated hypervolume the optimiser minimises) the best-so-far hypervolume, linear axis."""
+    hypervolume = measure == "hypervolume"
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for label, history in runs:
         if history:
             rows = np.array(history, dtype=float)
-            ax.plot(rows[:, 1], rows[:, 2], lw=1.0, label=label)
+            ax.plot(rows[:, 1], -rows[:, 2] if hypervolume else rows[:, 2], lw=1.0, label=label)
     ax.set_xlabel("objective evaluations")
-    ax.set_ylabel("best-so-far J")
-    ax.set_yscale("log")
+    ax.set_ylabel("best-so-far hypervolume" if hypervolume else "best-so-far J")
+    ax.set_yscale("linear" if hypervolume else "log")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=6, ncol=3)
     ax.set_title(title)

@@ -80,3 +80,23 @@ def test_figures_bad_input_exits_2(tmp_path, capsys):
     assert main(["figures", "--structure", "1", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all("error" in line for line in err)
+
+
+def test_the_convergence_of_a_multi_objective_study_is_its_hypervolume():
+    """A multi-objective run's history holds the negated hypervolume (what the optimiser
+    minimises): drawn as best-so-far J on a log axis it was an empty plot, with matplotlib's
+    'Data has no positive values' warning on the terminal."""
+    import warnings
+
+    from drivetune.reports.plots import convergence_figure
+
+    history = [(1, 30, -0.2), (2, 60, -0.5), (3, 90, -0.6)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the log-scale warning fails the test
+        fig = convergence_figure([("run 1", history)], "convergence", measure="hypervolume")
+    ax = fig.axes[0]
+    assert ax.get_yscale() == "linear" and "hypervolume" in ax.get_ylabel()
+    (line,) = ax.get_lines()
+    assert list(line.get_ydata()) == [0.2, 0.5, 0.6]
+    fig_j = convergence_figure([("run 1", [(1, 30, 2.0), (2, 60, 1.0)])], "convergence")
+    assert fig_j.axes[0].get_yscale() == "log" and fig_j.axes[0].get_ylabel() == "best-so-far J"
