@@ -74,13 +74,22 @@ def _structure(text: str) -> int:
     return value
 
 
+def check_loop_options(structure: int, args: argparse.Namespace) -> None:
+    """Refuse a loop option that would do nothing: ``--delay`` (Structure 3's F(s)) on another
+    structure, ``--observer-omega`` where ``--ideal-feedback`` runs no observer."""
+    if args.delay is not None and structure != 3:
+        raise _Error(f"--delay: only Structure 3 has F(s) (this is Structure {structure})")
+    if getattr(args, "ideal_feedback", False) and args.observer_omega is not None:
+        raise _Error("--observer-omega: with --ideal-feedback no observer runs")
+
+
 def _loop_arguments(parser: argparse.ArgumentParser, *, with_problem: bool = False) -> None:
-    """Loop options; ``with_problem``: they default to None and override ``--problem``'s."""
+    """Loop options, None when not given (:func:`check_loop_options`); ``with_problem``: they
+    override ``--problem``'s."""
     overrides = " (overrides --problem)" if with_problem else ""
     parser.add_argument(
         "--delay",
         choices=("lag", "transport"),
-        default=None if with_problem else "lag",
         help="Structure 3's F(s): first-order lag (default) or transport delay" + overrides,
     )
     parser.add_argument(
@@ -91,7 +100,6 @@ def _loop_arguments(parser: argparse.ArgumentParser, *, with_problem: bool = Fal
     parser.add_argument(
         "--observer-omega",
         type=finite_number,
-        default=None if with_problem else 90.0,
         help="observer bandwidth ωo (1/s, default 90)" + overrides,
     )
     parser.add_argument("--json", action="store_true", help="print JSON")
@@ -157,6 +165,9 @@ def _problem(args: argparse.Namespace) -> Problem:
     """The problem of ``--structure`` or ``--problem``, with the loop options given overriding."""
     structure, data = structure_of(args)
     problem = Problem.from_dict(data) if data is not None else Problem(structure=structure)
+    check_loop_options(problem.structure, args)
+    if problem.ideal_feedback and args.observer_omega is not None:
+        raise _Error("--observer-omega: the problem has ideal_feedback, so no observer runs")
     changes: dict[str, Any] = {}
     if args.observer_omega is not None:
         changes["observer"] = dataclasses.replace(problem.observer, omega=args.observer_omega)
@@ -216,13 +227,14 @@ def _cmd_poles(args: argparse.Namespace) -> int:
         raise _Error(f"--steps: must be at least 1, got {args.steps}")
     if args.t2_from <= 0 or args.t2_to <= 0:
         raise _Error("--t2-from/--t2-to: must be > 0")
+    check_loop_options(args.structure, args)
     scales = tuple(float(s) for s in np.linspace(args.t2_from, args.t2_to, args.steps))
     sweep = stability_sweep(
         args.structure,
         parse_gains(args.gains),
         t2_scales=scales,
-        observer=Observer(omega=args.observer_omega),
-        delay=args.delay,
+        observer=Observer(omega=90.0 if args.observer_omega is None else args.observer_omega),
+        delay=args.delay or "lag",
         ideal_feedback=args.ideal_feedback,
     )
     if args.json:

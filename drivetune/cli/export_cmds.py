@@ -16,7 +16,7 @@ from pathlib import Path
 
 from drivetune.cli import CliError
 from drivetune.cli.arguments import integer_in
-from drivetune.cli.engine_cmds import parse_gains
+from drivetune.cli.engine_cmds import check_loop_options, parse_gains
 from drivetune.engine.parameters import STRUCTURES
 from drivetune.export import FMU_FILE, FORMATS, REALS, ControllerDescription, render
 from drivetune.export.archive import zip_files
@@ -80,6 +80,7 @@ def controller_from_args(args: argparse.Namespace) -> ControllerDescription:
     if (args.study is None) == (args.structure is None):
         raise CliError("give either --study ID or --structure S with --gains")
     if args.structure is not None:
+        check_loop_options(args.structure, args)
         if args.delay is None:
             args.delay = "lag"
         if args.observer_omega is None:
@@ -93,6 +94,9 @@ def controller_from_args(args: argparse.Namespace) -> ControllerDescription:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
+    if args.real is not None and args.format != "c":  # as the HTTP route (422)
+        raise CliError("--float: only with --format c (the other exports are in double)")
+    args.real = args.real or "double"
     description = controller_from_args(args)
     files = render(description, args.format, args.real)
     out = Path(args.out)
@@ -175,8 +179,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "--float",
         dest="real",
         choices=REALS,
-        default="double",
-        help="C arithmetic (default double)",
+        help="C arithmetic, with --format c (default double)",
     )
     p.add_argument("--out", default=".", help="output directory (default: the current one)")
     p.add_argument(
