@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from drivetune.engine.errors import EngineError
 from drivetune.engine.limits import (
     LIMIT_KINDS,
     LIMIT_UNITS,
@@ -24,6 +25,7 @@ from drivetune.engine.limits import (
     limit_margin,
     limit_values,
 )
+from drivetune.engine.parameters import FIELD_RANGES
 from drivetune.engine.problem import Problem
 from drivetune.engine.scenario_set import ScenarioSet
 from drivetune.engine.simulation import (
@@ -92,6 +94,14 @@ def robustness_map(
     itself are replaced by the grid.
     """
     tcs = [factor * problem.plant.Tc for factor in tc_factor]
+    low, high = FIELD_RANGES["plant.Tc"]
+    for factor, Tc in zip(tc_factor, tcs, strict=True):
+        if not low <= Tc <= high:  # name the factor given, not the product
+            raise EngineError(
+                "tc",
+                f"the factor {factor:g} gives Tc = {Tc:.3g} s, outside plant.Tc's "
+                f"[{low:g}, {high:g}] s (the problem's Tc is {problem.plant.Tc:g} s)",
+            )
     grid = ScenarioSet.from_dict({"inertia": list(inertia), "plant.Tc": tcs, "aggregate": "mean"})
     every = Limits(tuple((name, 0.0 if name != "min_damping" else -1.0) for name in LIMIT_KINDS))
     mapped = replace(problem, scenarios=grid, limits=every)

@@ -116,6 +116,7 @@ def test_a_grid_over_the_cost_limit_is_refused_naming_the_field(server: str) -> 
         ({"inertia": []}, "inertia"),
         ({"tc": [1.0] * 101}, "tc"),
         ({"tc": [1.0], "grid": 3}, "grid"),
+        ({"tc": [1e-6]}, "tc: the factor 1e-06 gives Tc = 2.6e-09 s"),  # named scenarios.plant.Tc
     ],
 )  # fmt: skip
 def test_bad_input_is_refused_with_422_naming_the_field(
