@@ -267,6 +267,8 @@ def _cmd_front(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
+    if len(set(args.study_ids)) != len(args.study_ids) or len(args.study_ids) < 2:
+        raise CliError("study_ids: give two or more distinct study ids to compare")
     result = _call(args, lambda c: c.compare(args.study_ids, tolerance=args.tolerance))
     if args.json:
         emit_json(result)

@@ -30,3 +30,11 @@ def test_a_number_out_of_range_is_refused_naming_the_option(
     lines = err.strip().splitlines()
     assert code == 2 and out == "", err
     assert option in lines[-1] and "Traceback" not in err, err
+
+
+@pytest.mark.parametrize("ids", [["1"], ["3", "3"]])
+def test_study_compare_needs_two_distinct_studies(capsys, ids: list[str]) -> None:
+    """Refused before any request (the server answered with its query pattern, a regex)."""
+    code, out, err = run_cli(capsys, "study", "compare", *ids, "--server", "http://127.0.0.1:9")
+    assert code == 2 and out == "" and "two or more distinct study ids" in err, err
+    assert "cannot reach" not in err
