@@ -197,6 +197,15 @@ def _peak(signal: np.ndarray) -> float:
     return peak if np.isfinite(peak) else float("inf")
 
 
+def _over(value: float, limit: float) -> str:
+    """``value`` (above ``limit``) with the fewest digits, from 4, that still read above it."""
+    for digits in range(4, 18):
+        text = f"{value:.{digits}g}"
+        if float(text) > limit:
+            return text
+    return repr(value)
+
+
 def gate(prediction: Prediction, limits: Limits) -> str | None:
     """The safety gate: None to send the candidate, else the reason it is refused."""
     reasons = []
@@ -204,12 +213,14 @@ def gate(prediction: Prediction, limits: Limits) -> str | None:
         reasons.append("the twin predicts a diverging response")
     if prediction.torque_peak > limits.torque_peak:
         reasons.append(
-            f"predicted peak |me| {prediction.torque_peak:.4g} p.u. exceeds the limit "
+            f"predicted peak |me| {_over(prediction.torque_peak, limits.torque_peak)} p.u. "
+            "exceeds the limit "
             f"{limits.torque_peak:g}"
         )
     if prediction.shaft_torque_peak > limits.shaft_torque_peak:
         reasons.append(
-            f"predicted peak |ms| {prediction.shaft_torque_peak:.4g} p.u. exceeds the limit "
+            f"predicted peak |ms| {_over(prediction.shaft_torque_peak, limits.shaft_torque_peak)} "
+            "p.u. exceeds the limit "
             f"{limits.shaft_torque_peak:g}"
         )
     return "; ".join(reasons) or None

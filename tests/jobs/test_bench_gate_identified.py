@@ -89,3 +89,16 @@ def test_after_the_identification_the_policy_sends_nothing_the_gate_refuses() ->
         assert proposal.kind == "tuning"
         assert (proposal.refusal is None) == (gate(proposal.predicted, LIMITS) is None)
     assert not decision.done
+
+
+def test_the_gates_refusal_prints_a_peak_just_over_its_limit_as_over_it() -> None:
+    """A peak of 2.50003 against a limit of 2.5 read 'peak |me| 2.5 p.u. exceeds the limit 2.5'."""
+    from drivetune.jobs.bench_twin import Limits, Prediction, gate
+
+    refusal = gate(
+        Prediction(J=0.4, torque_peak=2.50003, shaft_torque_peak=3.8000001), Limits(2.5, 3.8)
+    )
+    assert refusal is not None
+    assert "peak |me| 2.50003 p.u. exceeds the limit 2.5" in refusal
+    assert "peak |ms| 3.8000001 p.u. exceeds the limit 3.8" in refusal
+    assert "peak |me| 3.1 p.u." in str(gate(Prediction(0.4, 3.1, 1.0), Limits(2.5, 3.8)))
