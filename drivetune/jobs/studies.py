@@ -207,8 +207,10 @@ def cancel_study(session: Session, study_id: int, *, now: datetime) -> str:
     str
         The study's status afterwards.
     """
-    if session.get(Study, study_id) is None:
+    study = session.get(Study, study_id)
+    if study is None:
         raise StudyNotFound(f"study {study_id} does not exist")
+    finished = study.status in {status.value for status in TERMINAL_STUDY_STATUSES}
     cancelled = session.execute(
         update(Run)
         .where(
@@ -235,14 +237,13 @@ def cancel_study(session: Session, study_id: int, *, now: datetime) -> str:
         .execution_options(synchronize_session=False)
     )
     status = refresh_study(session, study_id, now=now)
-    log_after_commit(
-        session,
-        log,
-        "cancelled study %d (%d runs stopped); status %s",
-        study_id,
-        len(cancelled),
-        status,
-    )
+    if finished:  # nothing to cancel: say so rather than "cancelled"
+        log_after_commit(
+            session, log, "cancel of study %d changed nothing: it %s", study_id, status
+        )
+    else:
+        message = "cancelled study %d (%d runs stopped); status %s"
+        log_after_commit(session, log, message, study_id, len(cancelled), status)
     return status
 
 

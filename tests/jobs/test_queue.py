@@ -252,11 +252,17 @@ def test_cancel_stops_queued_and_running_runs(queue: JobQueue) -> None:
     assert queue.cancel(study_id) == "cancelled"
 
 
-def test_cancel_of_a_finished_study_changes_nothing(queue: JobQueue) -> None:
+def test_cancel_of_a_finished_study_changes_nothing(
+    queue: JobQueue, caplog: pytest.LogCaptureFixture
+) -> None:
     study_id = queue.enqueue(study_spec(runs=1)).study_id
     lease = queue.claim("w1")
     assert lease is not None and queue.finish(lease, outcome_for(lease))
-    assert queue.cancel(study_id) == "succeeded"
+    with caplog.at_level("INFO", logger="drivetune.jobs"):
+        assert queue.cancel(study_id) == "succeeded"
+    # the service's log said "cancelled study N (0 runs stopped); status succeeded"
+    assert f"cancel of study {study_id} changed nothing: it succeeded" in caplog.text
+    assert "cancelled study" not in caplog.text
     assert runs_of(queue, study_id)[0].status == "succeeded"
     with pytest.raises(StudyNotFound):
         queue.cancel(study_id + 100)
