@@ -81,6 +81,21 @@ def _json_grid(values: np.ndarray) -> list[list[float | None]]:
     return [[float(v) if np.isfinite(v) else None for v in row] for row in values.tolist()]
 
 
+def _shaft_constants(problem: Problem, tc_factor: Sequence[float]) -> list[float]:
+    """``factor·Tc`` for each factor; one outside the engine's Tc range raises naming the
+    factor given (``tc``), not the product."""
+    low, high = FIELD_RANGES["plant.Tc"]
+    tcs = [factor * problem.plant.Tc for factor in tc_factor]
+    for factor, Tc in zip(tc_factor, tcs, strict=True):
+        if not low <= Tc <= high:
+            raise EngineError(
+                "tc",
+                f"the factor {factor:g} gives Tc = {Tc:.3g} s, outside plant.Tc's "
+                f"[{low:g}, {high:g}] s (the problem's Tc is {problem.plant.Tc:g} s)",
+            )
+    return tcs
+
+
 def robustness_map(
     problem: Problem,
     x: np.ndarray | Sequence[float],
@@ -93,15 +108,7 @@ def robustness_map(
     has limits, are returned to mark failures); the scenario set and the limits of ``problem``
     itself are replaced by the grid.
     """
-    tcs = [factor * problem.plant.Tc for factor in tc_factor]
-    low, high = FIELD_RANGES["plant.Tc"]
-    for factor, Tc in zip(tc_factor, tcs, strict=True):
-        if not low <= Tc <= high:  # name the factor given, not the product
-            raise EngineError(
-                "tc",
-                f"the factor {factor:g} gives Tc = {Tc:.3g} s, outside plant.Tc's "
-                f"[{low:g}, {high:g}] s (the problem's Tc is {problem.plant.Tc:g} s)",
-            )
+    tcs = _shaft_constants(problem, tc_factor)
     grid = ScenarioSet.from_dict({"inertia": list(inertia), "plant.Tc": tcs, "aggregate": "mean"})
     every = Limits(tuple((name, 0.0 if name != "min_damping" else -1.0) for name in LIMIT_KINDS))
     mapped = replace(problem, scenarios=grid, limits=every)
