@@ -28,7 +28,7 @@ import numpy as np
 
 import drivetune
 from drivetune.engine.discretize import discrete_observer
-from drivetune.engine.parameters import GAIN_NAMES, ObserverDiscretisation, check_range
+from drivetune.engine.parameters import GAIN_NAMES, Observer, ObserverDiscretisation, check_range
 from drivetune.errors import FieldError
 from drivetune.export.errors import ExportError
 
@@ -96,13 +96,22 @@ unstable run used to export as C/JSON/Python without a word). Refusing would hid
 coefficients from the user studying why the run is unstable; the warning cannot be missed."""
 
 
-def rate_warning(Ts: float, tuned_Ts: float) -> str:
-    """The warning for gains stable at the sample time they were tuned at but flagged unstable
-    (eq. 23's flags on the same problem) at the export's ``Ts``."""
+def rate_warning(Ts: float, tuned_Ts: float, checked: bool = True) -> str:
+    """The warning for gains stable at the sample time they were tuned at but unstable at the
+    export's ``Ts`` (the linearised loop's spectral radius at that rate is at least 1), or,
+    with ``checked=False``, not analysed there (a loop of too many states)."""
+    if not checked:
+        from drivetune.engine.linear import MAX_LOOP_STATES  # numba: imported when first used
+
+        return (
+            f"these gains, tuned at Ts = {tuned_Ts:g} s, were not checked at this export's "
+            f"Ts = {Ts:g} s (the loop at that rate has more than {MAX_LOOP_STATES} states to "
+            "analyse): check the controller at this rate before deploying it"
+        )
     return (
-        f"these gains, tuned at Ts = {tuned_Ts:g} s, are flagged unstable at this export's "
-        f"Ts = {Ts:g} s (the same problem sampled at that rate): do not deploy this controller "
-        "at this rate"
+        f"these gains, tuned at Ts = {tuned_Ts:g} s, are unstable at this export's Ts = "
+        f"{Ts:g} s (the linearised loop sampled at that rate grows): do not deploy this "
+        "controller at this rate"
     )
 
 
@@ -136,7 +145,8 @@ class ControllerDescription:
     tuned_Ts: float
     source: tuple[tuple[str, str], ...]
     stable: bool
-    stable_at_Ts: bool = True
+    stable_at_Ts: bool | None = True
+    """Stable at ``Ts`` when it differs from ``tuned_Ts`` (None: not analysed there)."""
     version: str = drivetune.__version__
     citation: str = CITATION
 
@@ -146,7 +156,9 @@ class ControllerDescription:
         tuned, or at the export's sample time; None if stable at both."""
         if not self.stable:
             return UNSTABLE_WARNING
-        return None if self.stable_at_Ts else rate_warning(self.Ts, self.tuned_Ts)
+        if self.stable_at_Ts is True:
+            return None
+        return rate_warning(self.Ts, self.tuned_Ts, checked=self.stable_at_Ts is not None)
 
     @property
     def gain_dict(self) -> dict[str, float]:
@@ -305,20 +317,36 @@ def describe_controller(
         tuned_Ts=problem.scenario.Ts,
         source=tuple((str(k), str(v)) for k, v in (source or {}).items()),
         stable=bool(problem.evaluate(x[None, :]).stable[0]) if stable is None else stable,
-        stable_at_Ts=_stable_at(problem, x, Ts),
+        stable_at_Ts=_stable_at(problem, dict(zip(names, x, strict=True)), Ts, observer_params),
     )
 
 
-def _stable_at(problem: Problem, x: np.ndarray, Ts: float) -> bool:
-    """Whether eq. (23)'s flags find the gains stable on ``problem`` sampled every ``Ts``
-    (True without evaluating when ``Ts`` is the problem's own)."""
+def _stable_at(
+    problem: Problem, gains: Mapping[str, float], Ts: float, observer: Observer
+) -> bool | None:
+    """Whether the linearised loop of the gains (no torque limit) is stable at every inertia of
+    ``problem`` when sampled every ``Ts``: its spectral radius below 1 (True without analysis at
+    the problem's own Ts, where eq. 23's flags have spoken; None when the loop has too many
+    states to analyse, a long transport delay at a fast rate).
+
+    Not eq. (23)'s linear-stability flag: it squares the loop matrix a fixed number of times,
+    a horizon in samples, so at a much faster rate a slow but decaying mode would read as
+    growing."""
+    from drivetune.engine.stability import linear_loop  # numba: imported when first used
+
     if Ts == problem.scenario.Ts:
         return True
-    try:
-        at_rate = problem.with_changes(scenario=replace(problem.scenario, Ts=Ts))
-    except FieldError as exc:  # the engine refuses that rate for this problem
-        raise ExportError("ts", f"the problem cannot be sampled at {Ts!r} s: {exc}") from None
-    return bool(at_rate.evaluate(x[None, :]).stable[0])
+    radii = []
+    for scale in problem.inertia:
+        try:
+            loop = linear_loop(
+                problem.structure, gains, plant=problem.plant, observer=observer, Ts=Ts,
+                t2_scale=scale, delay=problem.delay, ideal_feedback=problem.ideal_feedback,
+            )  # fmt: skip
+        except FieldError:  # more delay samples than the analysis takes
+            return None
+        radii.append(float(np.abs(np.linalg.eigvals(loop.F)).max()))
+    return max(radii) < 1.0
 
 
 def _rows(matrix: np.ndarray) -> tuple[tuple[float, ...], ...]:

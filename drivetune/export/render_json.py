@@ -58,7 +58,7 @@ def controller_document(d: ControllerDescription) -> dict[str, Any]:
         "generated_by": f"drivetune {d.version}",
         "citation": d.citation,
         "structure": d.structure,
-        "stable": d.stable and d.stable_at_Ts,
+        "stable": d.stable and d.stable_at_Ts is not False,
         **({} if d.warning is None else {"warning": d.warning}),
         "gains": {name: _q(value, *GAIN_UNITS[name]) for name, value in d.gains},
         "sample_time": _q(d.Ts, "s", "the rate every coefficient is derived for"),

@@ -77,3 +77,23 @@ def test_gains_unstable_at_the_export_rate_are_flagged_and_warned(
     assert doc["stable"] is False and doc["warning"] == d.warning
     stored = describe_controller(1, gains(STABLE), Ts=0.1, stable=True)  # a stored run's flag
     assert stored.stable_at_Ts is False and stored.warning == d.warning
+
+
+@pytest.mark.parametrize("Ts", [2.5e-4, 1e-4, 1e-5, 1e-6])
+def test_gains_stable_at_faster_rates_export_without_a_warning(Ts: float) -> None:
+    """The rate check is the linearised loop's spectral radius at the export's Ts: eq. (23)'s
+    linear-stability flag squares the loop matrix a fixed number of times (a horizon in samples),
+    so at 1e-5 s it flagged Table 1's gains unstable although their response is the same."""
+    d = describe_controller(1, gains(STABLE), Ts=Ts)
+    assert d.stable_at_Ts is True and d.warning is None
+
+
+def test_a_transport_delay_export_at_a_fast_rate_is_checked_not_refused() -> None:
+    """The problem's search box (td up to 0.203 s) does not decide the export of td = 0.01 s:
+    at 1e-5 s that is 1000 delay samples, analysed; it was refused naming bounds.td."""
+    problem = Problem(structure=3, delay="transport")
+    s3 = {"kp": 30.0, "ki": 155.0, "k1": 0.17, "k7": 0.001, "td": 0.01}
+    d = describe_controller(3, s3, problem=problem, Ts=1e-5)
+    assert d.stable_at_Ts is True and d.warning is None
+    slow = describe_controller(3, {**s3, "td": 0.2}, problem=problem, Ts=1e-6)  # 200,000 samples
+    assert slow.stable_at_Ts is None and "not checked" in str(slow.warning)
