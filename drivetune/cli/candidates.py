@@ -29,6 +29,7 @@ import warnings
 from collections.abc import Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
+from typing import TextIO
 
 import numpy as np
 
@@ -68,16 +69,30 @@ def gain_columns(path: str, header: list[str], structure: int) -> list[int]:
     return [header.index(n) for n in names]
 
 
+def _fields(row: list[str]) -> list[str]:
+    """A CSV row's fields, stripped, without the empty ones a trailing comma leaves."""
+    fields = [field.strip() for field in row]
+    while fields and not fields[-1]:
+        fields.pop()
+    return fields
+
+
+def _open(path: str) -> TextIO:
+    """The CSV file as text (UTF-8; a leading byte order mark, as editors write, dropped)."""
+    return Path(path).open(newline="", encoding="utf-8-sig")
+
+
 def read_by_row(path: str, structure: int) -> np.ndarray:
     """The CSV's candidates read with the csv module; a bad value raises naming its line."""
     try:
-        with Path(path).open(newline="") as handle:
+        with _open(path) as handle:
             reader = csv.reader(handle)
-            header = [h.strip() for h in next(reader, [])]
+            header = _fields(next(reader, []))
             columns = gain_columns(path, header, structure)
             rows = []
-            for row in reader:
-                if not row:  # a blank line
+            for raw in reader:
+                row = _fields(raw)
+                if not row or row[0].startswith("#"):  # a blank or comment line (as numpy's)
                     continue
                 line = reader.line_num
                 if len(row) != len(header):
@@ -85,11 +100,13 @@ def read_by_row(path: str, structure: int) -> np.ndarray:
                         f"{path}: line {line}: {len(row)} values, the header names {len(header)}"
                     )
                 try:
-                    rows.append([finite_number(row[column].strip()) for column in columns])
+                    rows.append([finite_number(row[column]) for column in columns])
                 except argparse.ArgumentTypeError as exc:
                     raise CliError(f"{path}: line {line}: {exc}") from None
     except OSError as exc:
         raise CliError(f"--candidates: cannot read {path}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise CliError(f"--candidates: {path} is not UTF-8 text") from None
     if not rows:
         raise CliError(f"{path}: no candidate rows")
     return np.array(rows)
@@ -104,8 +121,8 @@ def read_chunks(path: str, structure: int, rows: int | None = None) -> Iterator[
     """
     rows = CHUNK_ROWS if rows is None else rows
     try:
-        with Path(path).open(newline="") as handle:
-            header = [h.strip() for h in next(csv.reader(handle), [])]
+        with _open(path) as handle:
+            header = _fields(next(csv.reader(handle), []))
             columns = gain_columns(path, header, structure)
             found = False
             while lines := list(itertools.islice(handle, rows)):
@@ -123,6 +140,8 @@ def read_chunks(path: str, structure: int, rows: int | None = None) -> Iterator[
                 yield np.ascontiguousarray(values[:, columns])
     except OSError as exc:
         raise CliError(f"--candidates: cannot read {path}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise CliError(f"--candidates: {path} is not UTF-8 text") from None
     if not found:
         raise _RowByRow
 

@@ -100,3 +100,28 @@ def test_thread_setting(monkeypatch, capsys, candidates_csv):
         capsys, "objective", "--structure", "1", "--candidates", str(path), "--threads", "0"
     )
     assert code == 2 and "--threads" in err
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "kp,ki,k1,k4\n30,155.1082,0.1748,0.00057,\n",  # a trailing comma (spreadsheets write one)
+        "kp,ki,k1,k4\n# a comment\n30,155.1082,0.1748,0.00057\n",
+        'kp,ki,k1,k4\n# a comment\n"30",155.1082,0.1748,0.00057\n',  # the row reader
+        "\ufeffkp,ki,k1,k4\n30,155.1082,0.1748,0.00057\n",  # a UTF-8 byte order mark
+        '\ufeffkp,ki,k1,k4\n"30",155.1082,0.1748,0.00057,\n',
+    ],
+    ids=["trailing-comma", "comment", "comment-row-by-row", "bom", "bom-row-by-row"],
+)
+def test_both_readers_take_what_spreadsheets_and_editors_write(capsys, tmp_path, text):
+    path = tmp_path / "ok.csv"
+    path.write_text(text, encoding="utf-8")
+    code, out, err = run_cli(capsys, "objective", "--structure", "1", "--candidates", str(path))
+    assert code == 0 and "0.356231" in out, err
+
+
+def test_a_file_that_is_not_utf8_is_named(capsys, tmp_path):
+    path = tmp_path / "latin1.csv"
+    path.write_bytes(b"kp,ki,k1,k4\n30,155,0.17,0.0005\n30,\xff,0.1,0\n")
+    code, out, err = run_cli(capsys, "objective", "--structure", "1", "--candidates", str(path))
+    assert code == 2 and out == "" and f"{path} is not UTF-8 text" in err, err
