@@ -80,29 +80,39 @@ def test_malformed_json_and_wrong_types_are_validation_problems(client: TestClie
 @pytest.mark.parametrize(
     ("text", "loc", "words"),
     [
-        ('{"structure":1,"plant":{"T1":NaN}}', ["problem", "plant", "T1"], "finite"),
-        ('{"structure":1,"bounds":{"kp":[0,1e999]}}', ["problem", "bounds", "kp", "1"], "inf"),
-        ('{"structure":7}', ["problem", "structure"], "must be 1, 2 or 3"),
+        ('{"structure":1,"plant":{"T1":NaN}}', ["body", "problem", "plant", "T1"], "finite"),
+        (
+            '{"structure":1,"bounds":{"kp":[0,1e999]}}',
+            ["body", "problem", "bounds", "kp", 1],
+            "inf",
+        ),
+        ('{"structure":7}', ["body", "problem", "structure"], "must be 1, 2 or 3"),
     ],
     ids=["nan", "overflow", "structure"],
 )
 def test_a_fault_inside_the_problem_is_located_where_it_is(
     client: TestClient, db_url: str, text: str, loc: list[str], words: str
 ) -> None:
-    """A non-finite number deep in ``problem`` (or its structure) is named by its own path, as
-    the engine's refusals are (``problem.plant.T1``) — it was located only as ``body.problem``,
-    with pydantic's ``Value error,`` and the serialiser's words ("Out of range float values are
-    not JSON compliant")."""
+    """A non-finite number deep in ``problem`` (or its structure) is named by its own path from
+    the body, as pydantic locates every other field of the request (``body.seed``) — it was
+    located only as ``body.problem``, with pydantic's ``Value error,`` and the serialiser's words
+    ("Out of range float values are not JSON compliant"); list indices are numbers."""
     spec = '{"optimizer":{"name":"random"},"budget":{"max_evals":100},"runs":1,"problem":'
     response = client.post(
         f"{API}/studies", content=spec + text + "}", headers={"Content-Type": "application/json"}
     )
     body = assert_problem(response, 422)
     assert body["errors"][0]["loc"] == loc, body
-    assert body["detail"].startswith(".".join(loc) + ": "), body
+    assert body["detail"].startswith(".".join(map(str, loc)) + ": "), body
     assert words in body["detail"] and "Value error" not in body["detail"], body
     assert "JSON compliant" not in body["detail"], body
     assert count_rows(db_url) == (0, 0)
+
+
+def test_every_error_of_one_response_is_located_from_the_same_root(client: TestClient) -> None:
+    spec = {**study_spec(), "problem": {"structure": 7}, "seed": -1}
+    errors = assert_problem(client.post(f"{API}/studies", json=spec), 422)["errors"]
+    assert {e["loc"][0] for e in errors} == {"body"} and len(errors) == 2, errors
 
 
 def test_path_and_query_validation(client: TestClient) -> None:

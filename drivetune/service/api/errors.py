@@ -130,13 +130,20 @@ def field_errors(
     for error in raw:
         raised = error.get("ctx", {}).get("error")
         if isinstance(raised, FieldError) and raised.field:
-            loc, msg = (*prefix, *raised.field.split(".")), raised.detail
+            root = tuple(error.get("loc", ())[:1]) if error.get("loc", ("",))[0] in _ROOTS else ()
+            parts = (int(p) if p.isdigit() else p for p in raised.field.split("."))
+            loc, msg = (*prefix, *root, *parts), raised.detail
         else:
             loc, msg = (*prefix, *error.get("loc", ())), str(error.get("msg", "invalid"))
         reduced.append(
             {"loc": _loc(loc), "msg": msg, "type": str(error.get("type", "value_error"))}
         )
     return reduced
+
+
+_ROOTS = ("body", "query", "path", "header")
+"""The first part of a request error's pydantic location, kept where a validator names the
+field itself (so every error of one response is located from the same root)."""
 
 
 def _summary(errors: list[dict[str, Any]]) -> str:
