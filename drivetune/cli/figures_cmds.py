@@ -11,6 +11,7 @@ from sqlalchemy.orm import selectinload
 
 from drivetune.cli import CliError
 from drivetune.cli.engine_cmds import parse_gains
+from drivetune.engine.objectives import measure_of
 from drivetune.engine.parameters import STRUCTURES
 from drivetune.jobs.db import make_engine, read_session
 from drivetune.jobs.models import Run, RunStatus, Study
@@ -36,7 +37,7 @@ def load_study_figure_data(db_url: str | None, study_id: int) -> StudyFigureData
                 structure=study.structure,
                 optimizer=study.optimizer,
                 preferred_index=study.preferred_run_index,
-                measure="hypervolume" if study.problem.get("objectives") else "J",
+                measure=measure_of(study.problem),
                 runs=[
                     RunFigureData(
                         index=run.index,

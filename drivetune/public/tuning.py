@@ -178,12 +178,16 @@ class TuneResult:
         return pandas.DataFrame(rows).set_index("run")
 
     def plot_convergence(self) -> Figure:
-        """Best-so-far J of every run against objective evaluations (matplotlib)."""
+        """Best-so-far J (a multi-objective problem's: hypervolume) of every run against
+        objective evaluations (matplotlib)."""
+        from drivetune.engine.objectives import measure_of
         from drivetune.reports.plots import convergence_figure
 
         histories = [(f"run {run.index + 1}", run.history) for run in self.runs]
         return convergence_figure(
-            histories, f"Convergence: Structure {self.problem.structure}, {self.optimizer}"
+            histories,
+            f"Convergence: Structure {self.problem.structure}, {self.optimizer}",
+            measure=measure_of(self.problem.to_dict()),
         )
 
     def plot_responses(

@@ -165,3 +165,17 @@ def test_a_problem_round_trips_through_its_dict_and_json(tmp_path: Path) -> None
     assert drivetune.Problem.from_json(path) == problem
     assert problem.gain_bounds()["kp"] == (0.0, 30.0)
     assert "T2n" in repr(problem)
+
+
+def test_a_multi_objective_tunes_convergence_is_its_hypervolume() -> None:
+    """As ``drivetune figures`` draws it: the histories hold the negated hypervolume."""
+    import warnings
+
+    result = drivetune.tune(
+        {"structure": 1, "objectives": ["J", "torque_peak"]}, optimizer="nsga2", runs=1, budget=60
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # matplotlib's "no positive values" on a log axis
+        ax = result.plot_convergence().axes[0]
+    assert ax.get_yscale() == "linear" and ax.get_ylabel() == "best-so-far hypervolume"
+    assert all(value > 0 for value in ax.lines[0].get_ydata())
