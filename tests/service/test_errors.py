@@ -115,6 +115,27 @@ def test_every_error_of_one_response_is_located_from_the_same_root(client: TestC
     assert {e["loc"][0] for e in errors} == {"body"} and len(errors) == 2, errors
 
 
+@pytest.mark.parametrize(
+    ("studies", "words"),
+    [
+        ("1", "give 2 to 10 ids"),
+        ("1,2,3,4,5,6,7,8,9,10,11", "give 2 to 10 ids"),
+        ("1,x", "'x' is not a study id"),
+        ("1,,2", "'' is not a study id"),
+        ("1,0", "ids must lie in [1,"),
+        ("1,1", "each study may be listed once"),
+    ],
+)
+def test_compare_says_what_is_wrong_with_its_study_list(
+    client: TestClient, studies: str, words: str
+) -> None:
+    """In words, not the query's pattern (it answered ``String should match pattern
+    '^[1-9][0-9]{0,9}…'``)."""
+    body = assert_problem(client.get(f"{API}/compare", params={"studies": studies}), 422)
+    assert body["detail"].startswith("studies: ") and words in body["detail"], body
+    assert "pattern" not in body["detail"]
+
+
 def test_path_and_query_validation(client: TestClient) -> None:
     assert_problem(client.get(f"{API}/studies/0"), 422)
     assert_problem(client.get(f"{API}/studies/abc"), 422)

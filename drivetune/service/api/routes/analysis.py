@@ -95,8 +95,12 @@ def _leaderboard(
 
 
 def parse_study_ids(text: str) -> list[int]:
-    """Parse ``"3,5,8"`` into distinct ids (2 to 10 of them)."""
-    ids = [int(part) for part in text.split(",")]
+    """Parse ``"3,5,8"`` into distinct ids (2 to 10 of them); each refusal says why in words."""
+    parts = text.split(",")
+    for part in parts:
+        if not (part.isascii() and part.isdigit()) or len(part) > 10:
+            raise ApiProblem(422, f"studies: {part!r} is not a study id", kind="validation")
+    ids = [int(part) for part in parts]
     if len(set(ids)) != len(ids):
         raise ApiProblem(422, "studies: each study may be listed once", kind="validation")
     if not 2 <= len(ids) <= MAX_COMPARED:
@@ -117,7 +121,6 @@ async def compare(
     studies: Annotated[
         str,
         Query(
-            pattern=r"^[1-9][0-9]{0,9}(,[1-9][0-9]{0,9}){1,9}$",
             max_length=200,
             description="2 to 10 comma-separated study ids.",
         ),
