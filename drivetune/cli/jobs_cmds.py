@@ -17,6 +17,7 @@ from typing import Any
 
 from pydantic import ValidationError
 from sqlalchemy import select
+from sqlalchemy.engine import make_url
 
 from drivetune.cli import CliError
 from drivetune.cli.arguments import add_config_argument, config_text, integer_in
@@ -39,7 +40,12 @@ from drivetune.jobs.runner import (
 from drivetune.jobs.settings import get_settings
 from drivetune.jobs.signals import install_signal_handlers, restore_signal_handlers
 from drivetune.jobs.spec import StudySpec, parse_spec
-from drivetune.jobs.submission import InvalidProblem, Submission, validate_submission
+from drivetune.jobs.submission import (
+    InvalidProblem,
+    InvalidSubmission,
+    Submission,
+    validate_submission,
+)
 from drivetune.jobs.summary import StudySummary
 from drivetune.jobs.supervisor import run_workers
 from drivetune.jobs.tune_report import STATISTICS, TuneReport, tune_report
@@ -159,6 +165,11 @@ def tune_submission(args: argparse.Namespace) -> Submission:
         if args.problem is None:
             raise
         raise CliError(f"--problem: {args.problem}: {exc}") from None
+    except InvalidSubmission as exc:  # e.g. a budget below one population
+        option = _TUNE_OPTIONS.get(exc.field)
+        if option is None:
+            raise
+        raise CliError(f"{option}: {exc.detail}") from None
 
 
 _TUNE_OPTIONS = {
@@ -200,6 +211,8 @@ def _checked_spec(args: argparse.Namespace, structure: int, problem: Any) -> Stu
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
+    if args.db:  # a URL that is no database URL: refused before the progress bar starts
+        make_url(args.db)
     submission = tune_submission(args)
     spec = submission.spec
     with StudyProgressBar(spec) as bar:

@@ -28,3 +28,18 @@ def test_a_number_beyond_the_limits_names_the_option(capsys, option: str, value:
     assert code == 2 and out == "" and len(lines) == 1, err
     assert lines[0].startswith(f"drivetune tune: error: {option}: "), err
     assert "pydantic" not in err and "StudySpec" not in err and value not in err, err
+
+
+def test_a_budget_below_one_population_names_the_option(capsys) -> None:
+    code, out, err = run_cli(capsys, "tune", "--structure", "1", "--runs", "1", "--budget", "16")
+    assert code == 2 and out == "", err
+    assert err.startswith("drivetune tune: error: --budget: budget of 16 evaluations is smaller")
+
+
+def test_a_db_that_is_not_a_url_is_refused_before_any_work(capsys) -> None:
+    """It started the progress bar and logged 'migrating database to head' first."""
+    code, out, err = run_cli(capsys, "tune", "--structure", "1", "--runs", "1", "--budget", "40",
+                             "--db", "/tmp/not-a-url.sqlite")  # fmt: skip
+    lines = err.strip().splitlines()
+    assert code == 2 and out == "" and len(lines) == 1, err
+    assert "--db" in lines[0] and "not a database URL" in lines[0] and "eval/s" not in err
