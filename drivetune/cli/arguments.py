@@ -35,6 +35,14 @@ def finite_number(text: str) -> float:
     return value
 
 
+def non_negative_number(text: str) -> float:
+    """An argparse type: a finite number >= 0 (a noise level, a tolerance)."""
+    value = finite_number(text)
+    if value < 0.0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
+    return value
+
+
 def positive_number(text: str) -> float:
     """An argparse type: a finite number > 0 (a time to wait, a rate)."""
     value = finite_number(text)

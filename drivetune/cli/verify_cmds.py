@@ -15,6 +15,7 @@ import math
 from pathlib import Path
 
 from drivetune.cli import CliError
+from drivetune.cli.arguments import non_negative_number, positive_number
 from drivetune.cli.export_cmds import add_controller_arguments, controller_from_args
 
 
@@ -64,23 +65,6 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     return 0 if within else 1
 
 
-def _non_negative(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (math.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
-    return value
-
-
-def _positive(text: str) -> float:
-    value = _non_negative(text)
-    if value == 0:
-        raise argparse.ArgumentTypeError("must be > 0")
-    return value
-
-
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Attach ``verify``."""
     p = subparsers.add_parser(
@@ -109,16 +93,18 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     )
     p.add_argument(
         "--t2-scale",
-        type=_positive,
+        type=positive_number,
         default=1.0,
         help="the inertia of the engine's prediction, T2 = scale*T2n (default 1)",
     )
-    p.add_argument("--noise", type=_non_negative, default=0.0, help="noise sigma on w1 (p.u.)")
+    p.add_argument(
+        "--noise", type=non_negative_number, default=0.0, help="noise sigma on w1 (p.u.)"
+    )
     p.add_argument("--noise-seed", type=int, default=0, help="the noise's seed (default 0)")
     p.add_argument("--csv", help="write both responses to this CSV file")
     p.add_argument(
         "--tolerance",
-        type=_non_negative,
+        type=non_negative_number,
         help="exit 1 when |plant FMU - engine| exceeds this (p.u.) anywhere",
     )
     p.set_defaults(handler=_cmd_verify)
