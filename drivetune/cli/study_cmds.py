@@ -66,8 +66,7 @@ def _spec(args: argparse.Namespace) -> dict[str, Any]:
                 f"--spec: the file is the whole study spec; {', '.join(given)} would be "
                 "ignored (put it in the file, or give the flags without --spec)"
             )
-        spec = json_object_file("--spec", args.spec)
-        return spec
+        return json_object_file("--spec", args.spec)
     if args.structure is None or args.max_evals is None:
         raise CliError("give --spec FILE, or at least --structure and --max-evals")
     from drivetune.optimizers import parse_config_overrides

@@ -332,21 +332,18 @@ def _stable_at(
     Not eq. (23)'s linear-stability flag: it squares the loop matrix a fixed number of times,
     a horizon in samples, so at a much faster rate a slow but decaying mode would read as
     growing."""
-    from drivetune.engine.stability import linear_loop  # numba: imported when first used
+    from drivetune.engine.stability import stability_sweep  # numba: imported when first used
 
     if Ts == problem.scenario.Ts:
         return True
-    radii = []
-    for scale in problem.inertia:
-        try:
-            loop = linear_loop(
-                problem.structure, gains, plant=problem.plant, observer=observer, Ts=Ts,
-                t2_scale=scale, delay=problem.delay, ideal_feedback=problem.ideal_feedback,
-            )  # fmt: skip
-        except FieldError:  # more delay samples than the analysis takes
-            return None
-        radii.append(float(np.abs(np.linalg.eigvals(loop.F)).max()))
-    return max(radii) < 1.0
+    try:
+        sweep = stability_sweep(
+            problem.structure, gains, t2_scales=problem.inertia, plant=problem.plant,
+            observer=observer, Ts=Ts, delay=problem.delay, ideal_feedback=problem.ideal_feedback,
+        )  # fmt: skip
+    except FieldError:  # more delay samples than the analysis takes
+        return None
+    return sweep.stable
 
 
 def _rows(matrix: np.ndarray) -> tuple[tuple[float, ...], ...]:
