@@ -130,7 +130,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         if getattr(args, flag) is not None
     }
     scenario = dataclasses.replace(problem.scenario, **given)
-    if scenario.load != 0.0 and scenario.load_step_index >= scenario.steps:
+    if scenario.load != 0.0 and not scenario.load_step_in_horizon:
         where = f"the load step at {scenario.load_time:g} s is at or after the last sample of "
         where += f"the horizon {scenario.horizon:g} s"
         if args.load_time is not None:  # asked for a load step that would never act
@@ -433,8 +433,9 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         help="load inertias (multiples of T2n) as low:high:count, default 1,3,6,10",
     )  # fmt: skip
     p.add_argument(
-        "--tc", type=grid_axis, default=(0.5, 1.0, 2.0),
-        help="shaft Tc factors (of the problem's Tc) as low:high:count, default 0.5,1,2",
+        "--tc", type=grid_axis,
+        help="shaft Tc factors (of the problem's Tc) as low:high:count, default 0.5,1,2 "
+        "(1 alone with --ideal-feedback, whose map is over inertia alone)",
     )  # fmt: skip
     _loop_arguments(p, with_problem=True)
     p.set_defaults(handler=_cmd_robustness, fast_exit=True)

@@ -355,6 +355,12 @@ class Scenario(_Validated):
         """Index of the first sample that carries the load torque."""
         return int(math.ceil(self.load_time / self.Ts - 1e-9))
 
+    @property
+    def load_step_in_horizon(self) -> bool:
+        """Whether the load step falls on a sample of the horizon (before its last sample); if
+        not, no sample carries the load torque."""
+        return self.load_step_index < self.steps
+
 
 def sample_count(horizon: float, Ts: float) -> int:
     """Number of samples N of a horizon sampled every ``Ts``: ``round(horizon / Ts)``."""

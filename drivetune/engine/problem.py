@@ -221,7 +221,7 @@ class Problem:
         longest transport delay of the box must fit the loop analysis of the final evaluation.
         """
         scenario = self.scenario
-        if scenario.load_step_index >= scenario.steps:
+        if not scenario.load_step_in_horizon:
             raise EngineError(
                 "scenario.load_time",
                 f"must lie inside the horizon [0, {scenario.horizon:g}), got "

@@ -96,20 +96,49 @@ def _shaft_constants(problem: Problem, tc_factor: Sequence[float]) -> list[float
     return tcs
 
 
+DEFAULT_TC_FACTORS = (0.5, 1.0, 2.0)
+"""The map's shaft Tc factors when none are given (1 alone with ideal feedback)."""
+
+
+def tc_factors(problem: Problem, given: Sequence[float] | None) -> tuple[float, ...]:
+    """The map's Tc factors: ``given``, else :data:`DEFAULT_TC_FACTORS`, or the factor 1
+    alone where the problem feeds ideal derivatives (:func:`_tc_axis`)."""
+    if given is not None:
+        return tuple(float(v) for v in given)
+    return (1.0,) if problem.ideal_feedback else DEFAULT_TC_FACTORS
+
+
+def _tc_axis(problem: Problem, tc_factor: Sequence[float]) -> dict[str, list[float]]:
+    """The grid's ``plant.Tc`` axis; none with ideal feedback, whose true derivatives are
+    eq. (1)'s at the problem's own plant (its map is over inertia alone: ``tc`` must be 1)."""
+    if not problem.ideal_feedback:
+        return {"plant.Tc": _shaft_constants(problem, tc_factor)}
+    if list(tc_factor) != [1.0]:
+        raise EngineError(
+            "tc",
+            "with ideal_feedback the map is over inertia alone (the true derivatives are "
+            "eq. (1)'s at the problem's Tc): give the one factor 1",
+        )
+    return {}
+
+
 def robustness_map(
     problem: Problem,
     x: np.ndarray | Sequence[float],
     inertia: Sequence[float],
-    tc_factor: Sequence[float],
+    tc_factor: Sequence[float] | None = None,
 ) -> RobustnessMap:
     """Score the gain vector ``x`` of ``problem`` at every inertia × Tc-factor point.
 
-    ``Tc = factor·problem.plant.Tc``. Every limit is evaluated (the problem's bounds, where it
+    ``Tc = factor·problem.plant.Tc`` (:func:`tc_factors`; with ideal feedback only the factor 1).
+    Every limit is evaluated (the problem's bounds, where it
     has limits, are returned to mark failures); the scenario set and the limits of ``problem``
     itself are replaced by the grid.
     """
-    tcs = _shaft_constants(problem, tc_factor)
-    grid = ScenarioSet.from_dict({"inertia": list(inertia), "plant.Tc": tcs, "aggregate": "mean"})
+    tc_factor = tc_factors(problem, tc_factor)
+    grid = ScenarioSet.from_dict(
+        {"inertia": list(inertia), **_tc_axis(problem, tc_factor), "aggregate": "mean"}
+    )
     every = Limits(tuple((name, 0.0 if name != "min_damping" else -1.0) for name in LIMIT_KINDS))
     mapped = replace(problem, scenarios=grid, limits=every)
     X = gain_matrix(problem.structure, x)

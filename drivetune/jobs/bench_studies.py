@@ -126,7 +126,7 @@ def parse_request(
     except EngineError as exc:  # it names scenario.<field>
         field = exc.field.replace("scenario.", "experiment.", 1)
         raise InvalidJobArgument(field, exc.detail) from None
-    if scenario.load_step_index >= scenario.steps:  # as a study's problem refuses it
+    if not scenario.load_step_in_horizon:  # as a study's problem refuses it
         raise InvalidJobArgument(  # the twin's problem is built from it (bench_twin), and a
             "experiment.load_time",  # nonzero load there would never act
             f"must lie inside the horizon [0, {scenario.horizon:g}) (before its last sample), "

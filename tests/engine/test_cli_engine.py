@@ -127,6 +127,17 @@ def test_robustness_map_json_and_table(capsys, tmp_path):
     assert "!" not in rows[0] and "!" in rows[1]  # the broken limit is marked
 
 
+def test_an_ideal_feedback_robustness_map_is_over_inertia_alone(capsys):
+    args = ("robustness", "--structure", "1", "--gains", S1_RUN5, "--inertia", "1:10:2",
+            "--ideal-feedback")  # fmt: skip
+    code, out, err = run_cli(capsys, *args, "--json")
+    assert code == 0, err
+    mapped = json.loads(out)
+    assert mapped["tc_factor"] == [1.0] and [len(row) for row in mapped["J"]] == [1, 1]
+    code, out, err = run_cli(capsys, *args, "--tc", "0.5:2:2")
+    assert code == 2 and out == "" and "tc: with ideal_feedback" in err
+
+
 @pytest.mark.parametrize(
     ("argv", "needle"),
     [

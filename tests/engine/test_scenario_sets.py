@@ -299,6 +299,28 @@ def test_the_robustness_map_is_each_plants_own_score_and_limits() -> None:
     }  # fmt: skip
 
 
+def test_an_ideal_feedback_map_is_over_inertia_alone() -> None:
+    # the true derivatives of ideal feedback are eq. (1)'s at the problem's plant, so its map
+    # cannot vary Tc: the factor 1 alone maps each inertia (it was refused naming "scenarios",
+    # a field nobody gave, for every grid)
+    from drivetune.engine.robustness import robustness_map
+
+    problem = Problem.from_dict({"structure": 1, "scenario": SHORT, "ideal_feedback": True})
+    x = candidates(1, runs=(5,))[0]
+    mapped = robustness_map(problem, x, (1.0, 3.0), (1.0,))
+    assert mapped.J.shape == (2, 1)
+    for i, inertia in enumerate((1.0, 3.0)):
+        one = Problem.from_dict(
+            {"structure": 1, "scenario": SHORT, "ideal_feedback": True,
+             "scenarios": {"inertia": [inertia]}, "limits": {"min_damping": 0.0}}
+        )  # fmt: skip
+        scored = one.evaluate(x[None, :])
+        assert mapped.J[i, 0] == scored.J[0] and mapped.stable[i, 0] == scored.stable[0]
+    with pytest.raises(EngineError) as refused:
+        robustness_map(problem, x, (1.0,), (0.5, 1.0))
+    assert refused.value.field == "tc" and "ideal_feedback" in refused.value.detail
+
+
 def test_a_set_without_limits_skips_the_limits_statistics_and_keeps_its_terms() -> None:
     from drivetune.engine.simulation import run_batch
 

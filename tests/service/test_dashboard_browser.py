@@ -366,6 +366,24 @@ def test_structure3_study_view_draws_every_figure(page: WatchedPage, server: Ser
     page.assert_clean()
 
 
+def test_an_ideal_feedback_study_draws_its_responses_and_map(
+    page: WatchedPage, server: Server
+) -> None:
+    # no observer runs with ideal feedback and its map is over inertia alone: the page sent an
+    # observer to POST /simulate (now refused) and the Tc grid to POST /robustness (refused)
+    body = study_body("s1 ideal", 1, "bioa", runs=1, budget=BUDGET)
+    body["problem"]["ideal_feedback"] = True
+    study_id = submit(server.url, body)
+    wait_finished(server.url, study_id)
+    page.open(f"#/studies/{study_id}")
+    drawn = page.assert_plots_drawn("response-fig10", "response-fig13")
+    assert drawn["response-fig10"]["traces"] == 4 * 3 + 2
+    mapped = drawn_map(page)
+    assert (mapped["rows"], mapped["columns"], mapped["finite"]) == (4, 1, 4)
+    assert page.page.locator("#robustness-table tbody tr").count() == 4
+    page.assert_clean()
+
+
 def test_run_view_exports_the_chosen_runs_controller(page: WatchedPage, server: Server) -> None:
     study_id = server.studies["s3 bioa"]
     page.open(f"#/studies/{study_id}")

@@ -97,6 +97,19 @@ def test_the_default_grid_is_the_clis(server: str) -> None:
     assert [len(row) for row in mapped["J"]] == [3, 3, 3, 3]
 
 
+def test_an_ideal_feedback_map_is_over_inertia_alone(server: str) -> None:
+    # every ideal-feedback map was refused ("scenarios: plant axes are not available", a field
+    # nobody gave), so the dashboard's study page of such a study showed an error
+    ideal = {**PROBLEM, "ideal_feedback": True}
+    answer = post(server, problem=ideal)
+    assert answer.status_code == 200, answer.text
+    mapped = answer.json()
+    assert mapped["tc_factor"] == [1.0] and [len(row) for row in mapped["J"]] == [1, 1, 1, 1]
+    assert "tc: with ideal_feedback the map is over inertia alone" in refused(
+        post(server, problem=ideal, tc=[0.5, 1.0])
+    )
+
+
 def test_a_grid_over_the_cost_limit_is_refused_naming_the_field(server: str) -> None:
     # 6 × 7 = 42 plants × 1200 samples = 50,400 > 50,000
     detail = refused(post(server, inertia=[1.0 + i for i in range(6)], tc=[1.0] * 7))

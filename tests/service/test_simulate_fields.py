@@ -27,8 +27,14 @@ BASE: dict[str, dict[str, Any]] = {
     "scenario": {"horizon": 0.1, "load_time": 0.05, "rated_speed": 157.08},
 }
 #: For the horizon itself, a Ts that both ends of its range admit (Ts ≤ horizon/10 is the
-#: engine's own cross-field rule, which the API meets through the engine).
-PER_FIELD: dict[str, dict[str, Any]] = {"scenario.horizon": {"Ts": 1e-4}}
+#: engine's own cross-field rule, which the API meets through the engine). For the horizon and
+#: the load time, no load: the API refuses a load step given after the horizon's last sample,
+#: a cross-field rule of its own (tests/service/test_ignored_fields.py), which the ends of these
+#: two ranges would meet.
+PER_FIELD: dict[str, dict[str, Any]] = {
+    "scenario.horizon": {"Ts": 1e-4, "load": 0.0},
+    "scenario.load_time": {"load": 0.0},
+}
 FIELDS = sorted({*FIELD_RANGES, "scenario.noise_seed"})
 
 

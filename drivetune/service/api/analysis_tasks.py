@@ -90,7 +90,10 @@ def observer_tradeoff_json(omegas: list[float], xi: float, noise_sigma: float, s
 
 
 def robustness_json(
-    problem: dict[str, Any], gains: dict[str, float], inertia: list[float], tc: list[float]
+    problem: dict[str, Any],
+    gains: dict[str, float],
+    inertia: list[float],
+    tc: list[float] | None,
 ) -> bytes:
     """``POST /robustness``'s response body: the engine's map, as ``drivetune robustness``."""
     from drivetune.engine.robustness import robustness_map

@@ -28,12 +28,13 @@ def robustness_cost(body: RobustnessIn) -> tuple[int, int]:
         For gains the structure does not take (the gain named).
     """
     from drivetune.engine import Problem, gains_vector
+    from drivetune.engine.robustness import tc_factors
     from drivetune.jobs.problem_input import check_problem
 
     check_problem(body.problem)
     problem = Problem.from_dict(body.problem)
     gains_vector(problem.structure, body.gains)
-    points = len(body.inertia) * len(body.tc)
+    points = len(body.inertia) * len(tc_factors(problem, body.tc))
     return points, points * problem.scenario.steps
 
 
@@ -58,7 +59,8 @@ async def robustness(
     if samples > settings.robustness_max_samples:
         raise ApiProblem(
             422,
-            f"inertia: {len(body.inertia)} inertias × {len(body.tc)} Tc factors = {points} "
+            f"inertia: {len(body.inertia)} inertias × {points // len(body.inertia)} Tc factors "
+            f"= {points} "
             f"plants × {samples // points} samples = {samples} exceeds "
             f"{settings.robustness_max_samples} (DRIVETUNE_ROBUSTNESS_MAX_SAMPLES); ask for "
             "fewer inertias or Tc factors, or a shorter scenario",

@@ -5,11 +5,11 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from drivetune.engine.parameters import Structure
 from drivetune.service.api.schemas.common import FiniteFloat, Schema
-from drivetune.service.api.schemas.simulate import ObserverIn, Scale
+from drivetune.service.api.schemas.simulate import ObserverIn, Scale, refuse_idle_loop_fields
 
 Pole = Annotated[list[float], Field(min_length=2, max_length=2, description="[Re, Im] in 1/s.")]
 
@@ -28,6 +28,11 @@ class PolesIn(Schema):
     Ts: Annotated[float, Field(ge=1e-5, le=0.1, allow_inf_nan=False)] = 0.5e-3
     delay: Literal["lag", "transport"] = "lag"
     ideal_feedback: bool = False
+
+    @model_validator(mode="after")
+    def _no_field_that_does_nothing(self) -> PolesIn:
+        refuse_idle_loop_fields(self)
+        return self
 
 
 class ReducedPoles(Schema):

@@ -29,9 +29,10 @@ class RobustnessIn(Schema):
         default_factory=lambda: [1.0, 3.0, 6.0, 10.0],
         description="Load inertias as multiples of T2n.",
     )
-    tc: Annotated[list[GridValue], Field(min_length=1, max_length=MAX_AXIS)] = Field(
-        default_factory=lambda: [0.5, 1.0, 2.0],
-        description="Shaft Tc factors, multiples of the problem's plant.Tc.",
+    tc: Annotated[list[GridValue], Field(min_length=1, max_length=MAX_AXIS)] | None = Field(
+        default=None,
+        description="Shaft Tc factors, multiples of the problem's plant.Tc; default 0.5, 1, 2 "
+        "(1 alone with ideal_feedback, whose map is over inertia alone).",
     )
 
 

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, Protocol
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
+from drivetune.engine.errors import EngineError
 from drivetune.engine.parameters import (
     FIELD_RANGES,
     INTEGER_FIELDS,
@@ -16,6 +17,7 @@ from drivetune.engine.parameters import (
     Scenario,
     Structure,
 )
+from drivetune.errors import FieldError
 from drivetune.service.api.schemas.common import FiniteFloat, Schema
 
 Scale = Annotated[float, Field(gt=0.0, le=20.0, allow_inf_nan=False)]
@@ -79,6 +81,31 @@ class ObserverIn(Schema):
     model_T1: float = engine_field(Observer, "model_T1")
 
 
+class LoopFields(Protocol):
+    """A request's loop fields (:class:`SimulateIn`, ``PolesIn``)."""
+
+    @property
+    def structure(self) -> int: ...
+    @property
+    def delay(self) -> str: ...
+    @property
+    def ideal_feedback(self) -> bool: ...
+    @property
+    def model_fields_set(self) -> set[str]: ...
+
+
+def refuse_idle_loop_fields(request: LoopFields) -> None:
+    """Refuse a loop field that would do nothing (as the CLI refuses ``--delay`` and
+    ``--observer-omega``): a transport delay on Structures 1 and 2, which have no F(s); an
+    observer given with ``ideal_feedback``, where none runs."""
+    if request.delay == "transport" and request.structure != 3:
+        raise FieldError(
+            "delay", f"only Structure 3 has F(s) (this is Structure {request.structure})"
+        )
+    if request.ideal_feedback and "observer" in request.model_fields_set:
+        raise FieldError("observer", "with ideal_feedback no observer runs")
+
+
 class SimulateIn(Schema):
     """One gain set, simulated at one or more load inertias."""
 
@@ -97,6 +124,24 @@ class SimulateIn(Schema):
     max_points: Annotated[int, Field(ge=10, le=20_000)] = Field(
         default=4000, description="Signals are decimated to at most this many samples."
     )
+
+    @model_validator(mode="after")
+    def _no_field_that_does_nothing(self) -> SimulateIn:
+        refuse_idle_loop_fields(self)
+        given = self.scenario
+        if "load_time" not in given.model_fields_set or given.load == 0.0:
+            return self  # the default load step past a horizon cut short: no load step
+        try:
+            scenario = Scenario(**given.model_dump())
+        except EngineError:
+            return self  # the engine names the fault when it runs (scenario.<field>)
+        if not scenario.load_step_in_horizon:
+            raise FieldError(
+                "scenario.load_time",
+                f"the load step at {given.load_time:g} s is at or after the last sample of the "
+                f"horizon {given.horizon:g} s (it would never act; load 0 for none)",
+            )
+        return self
 
 
 class InertiaResponse(Schema):

@@ -7,7 +7,8 @@ import { errorText, fill, h, inertiaLabel, message, num } from "./dom.js";
 import { axis, draw, layout, plotBox } from "./plots.js";
 
 /** The grid `drivetune robustness` uses by default. */
-export const DEFAULT_GRID = { inertia: [1, 3, 6, 10], tc: [0.5, 1, 2] };
+// the Tc factors are the route's default: 0.5, 1, 2 (1 alone with ideal feedback)
+export const DEFAULT_GRID = { inertia: [1, 3, 6, 10] };
 
 /** Column title of a quantity: J, or a limit with its unit. */
 function title(map, name) {

@@ -201,8 +201,9 @@ function selectedRunPanel(study, runs) {
   const responses = h("div", { id: "responses" });
   const robustness = robustnessView(study.problem);
   const status = h("div");
-  const loop = {
-    observer: { xi: study.problem.observer.xi, omega: study.problem.observer.omega },
+  const loop = {  // no observer runs with ideal feedback (the API refuses one given with it)
+    observer: study.problem.ideal_feedback ? undefined
+      : { xi: study.problem.observer.xi, omega: study.problem.observer.omega },
     delay: study.problem.delay,
     ideal_feedback: study.problem.ideal_feedback,
     Ts: study.problem.scenario.Ts,
