@@ -130,12 +130,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         if getattr(args, flag) is not None
     }
     scenario = dataclasses.replace(problem.scenario, **given)
-    if scenario.load != 0.0 and not scenario.load_step_in_horizon:
-        where = f"the load step at {scenario.load_time:g} s is at or after the last sample of "
-        where += f"the horizon {scenario.horizon:g} s"
-        if args.load_time is not None:  # asked for a load step that would never act
-            raise _Error(f"--load-time: {where} (it would never act; --load 0 for none)")
-        log.info("%s: this response has no load step", where)  # a horizon cut short on purpose
+    if args.load_time is not None:  # asked for a load step that would never act
+        scenario.refuse_idle_load_step("--load-time")
+    elif scenario.load != 0.0 and not scenario.load_step_in_horizon:  # a horizon cut short
+        log.info(
+            "the load step at %g s is after the horizon %g s: this response has no load step",
+            scenario.load_time, scenario.horizon,
+        )  # fmt: skip
     response = problem.simulate(
         parse_gains(args.gains), t2_scales=(args.t2_scale,), scenario=scenario
     )

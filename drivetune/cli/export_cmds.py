@@ -18,8 +18,14 @@ from drivetune.cli import CliError
 from drivetune.cli.arguments import integer_in
 from drivetune.cli.engine_cmds import check_loop_options, parse_gains
 from drivetune.engine.parameters import STRUCTURES
-from drivetune.export import FMU_FILE, FORMATS, REALS, ControllerDescription, render
-from drivetune.export.archive import zip_files
+from drivetune.export import (
+    FORMATS,
+    REALS,
+    ControllerDescription,
+    checked_by,
+    render,
+    write_files,
+)
 
 #: The noise of the second verification scenario (σ on the measured ω1, p.u.; seed 0).
 VERIFY_NOISE = 0.002
@@ -101,14 +107,8 @@ def _cmd_export(args: argparse.Namespace) -> int:
     files = render(description, args.format, args.real)
     out = Path(args.out)
     try:
-        out.mkdir(parents=True, exist_ok=True)
-        if args.format == "fmu":  # one archive: modelDescription.xml and sources/
-            (out / FMU_FILE).write_bytes(zip_files(files))
-            print(out / FMU_FILE)
-        else:
-            for name, text in files.items():
-                (out / name).write_text(text)
-                print(out / name)
+        for path in write_files(out, files, args.format):
+            print(path)
     except OSError as exc:
         raise CliError(f"--out: cannot write to {out}: {exc.strerror}") from None
     if not args.verify:
@@ -119,12 +119,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
 def _verify(description: ControllerDescription, args: argparse.Namespace) -> int:
     from drivetune.export.verify import VerificationError, verify
 
-    if args.format == "c":
-        implementations = (("c", args.real),)
-    elif args.format == "fmu":  # its sources built by fmpy, stepped as an FMI master would
-        implementations = (("fmu", "double"),)
-    else:  # the JSON's numbers are the Python reference's literals
-        implementations = (("python", "double"),)
+    implementations = checked_by(args.format, args.real)
     passed = True
     for noise in (0.0, VERIFY_NOISE):
         try:

@@ -39,7 +39,7 @@ from drivetune.jobs.runner import (
 )
 from drivetune.jobs.settings import get_settings
 from drivetune.jobs.signals import install_signal_handlers, restore_signal_handlers
-from drivetune.jobs.spec import StudySpec, parse_spec
+from drivetune.jobs.spec import StudySpec, first_field_error, parse_spec
 from drivetune.jobs.submission import (
     InvalidProblem,
     InvalidSubmission,
@@ -185,13 +185,10 @@ _TUNE_OPTIONS = {
 def _option_error(exc: ValidationError) -> str:
     """The first refusal of a spec built from ``tune``'s options, naming the option (the value
     is not echoed: it can be 10,000 characters long)."""
-    errors = exc.errors()
-    first = errors[0]
-    field = ".".join(str(part) for part in first["loc"])
-    option = _TUNE_OPTIONS.get(field, field or "the study")
-    message = first["msg"].removeprefix("Value error, ")
-    more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
-    return f"{option}: {message}{more}"
+    first = first_field_error(exc)
+    option = _TUNE_OPTIONS.get(first.field, first.field or "the study")
+    more = f" (and {exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
+    return f"{option}: {first.detail}{more}"
 
 
 def _checked_spec(args: argparse.Namespace, structure: int, problem: Any) -> StudySpec:

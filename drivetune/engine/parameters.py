@@ -361,6 +361,17 @@ class Scenario(_Validated):
         not, no sample carries the load torque."""
         return self.load_step_index < self.steps
 
+    def refuse_idle_load_step(self, field: str = "scenario.load_time") -> None:
+        """Raise naming ``field`` when a nonzero load steps at or after the horizon's last
+        sample: where a load time was *given*, a response without its load step is a mistake
+        (the default load time past a horizon cut short is a response without one)."""
+        if self.load != 0.0 and not self.load_step_in_horizon:
+            raise EngineError(
+                field,
+                f"the load step at {self.load_time:g} s is at or after the last sample of the "
+                f"horizon {self.horizon:g} s (it would never act; load 0 for none)",
+            )
+
 
 def sample_count(horizon: float, Ts: float) -> int:
     """Number of samples N of a horizon sampled every ``Ts``: ``round(horizon / Ts)``."""

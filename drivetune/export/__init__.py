@@ -8,6 +8,8 @@ the engine's exact plant and compares it with :func:`drivetune.engine.simulate`.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from pathlib import Path
 from typing import Literal
 
 from drivetune.export.archive import zip_files
@@ -52,6 +54,38 @@ def render(description: ControllerDescription, fmt: str, real: str = "double") -
     raise ExportError("format", f"must be one of {', '.join(FORMATS)}, got {fmt!r}")
 
 
+def write_files(out: Path, files: Mapping[str, str], fmt: str) -> list[Path]:
+    """Write the files :func:`render` gave for ``fmt`` into ``out`` (created if missing): an
+    FMU as its one archive, :data:`FMU_FILE`; the other formats file by file. Return the paths.
+
+    Raises
+    ------
+    OSError
+        When ``out`` cannot be written.
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    if fmt == "fmu":  # one archive: modelDescription.xml and sources/
+        archive = out / FMU_FILE
+        archive.write_bytes(zip_files(files))
+        return [archive]
+    paths = [out / name for name in files]
+    for path, text in zip(paths, files.values(), strict=True):
+        path.write_text(text, encoding="utf-8")
+    return paths
+
+
+def checked_by(fmt: str, real: Real) -> tuple[tuple[str, Real], ...]:
+    """The implementations that verify an export of ``fmt`` (:func:`drivetune.export.verify.
+    verify`): C compiled in its arithmetic, the FMU's sources built by fmpy and stepped as an FMI
+    master would, JSON and Python through the Python reference (its literals are the JSON's
+    numbers)."""
+    if fmt == "c":
+        return (("c", real),)
+    if fmt == "fmu":
+        return (("fmu", "double"),)
+    return (("python", "double"),)
+
+
 def fmu_archive(description: ControllerDescription) -> bytes:
     """The FMI 2.0 co-simulation FMU (a zip: ``modelDescription.xml``, ``sources/``) as bytes;
     the same controller gives the same bytes."""
@@ -71,8 +105,10 @@ __all__ = [
     "StateVariable",
     "controller_document",
     "describe_controller",
+    "checked_by",
     "fmu_archive",
     "render",
+    "write_files",
 ]
 
 # ``drivetune.export(result)`` is the Python API's export (drivetune.public.exporting.export):

@@ -141,7 +141,8 @@ def first_field_error(exc: ValidationError, prefix: str = "") -> FieldError:
     if isinstance(raised, FieldError):
         return raised
     where = ".".join(str(part) for part in error["loc"])
-    return InvalidJobArgument(f"{prefix}{where}" if where else prefix.rstrip("."), error["msg"])
+    detail = str(error["msg"]).removeprefix("Value error, ")
+    return InvalidJobArgument(f"{prefix}{where}" if where else prefix.rstrip("."), detail)
 
 
 def _settings(info: ValidationInfo) -> JobSettings:
@@ -256,9 +257,10 @@ class StudySpec(BaseModel):
     def _total_cost_within_limit(self, info: ValidationInfo) -> StudySpec:
         limit = _settings(info).max_total_evals
         total = self.runs * self.budget.max_evals
-        if total > limit:
-            raise ValueError(
-                f"runs × budget.max_evals = {total} exceeds {limit} (DRIVETUNE_MAX_TOTAL_EVALS)"
+        if total > limit:  # located at runs (the CLI and the Python API name their argument)
+            raise InvalidJobArgument(
+                "runs",
+                f"runs × budget.max_evals = {total} exceeds {limit} (DRIVETUNE_MAX_TOTAL_EVALS)",
             )
         return self
 

@@ -81,6 +81,7 @@ def validate_submission(spec: StudySpec | Mapping[str, Any], settings: JobSettin
     nul = find_nul(data)
     if nul is not None:
         raise InvalidSubmission(nul, "must not contain NUL characters")
+    info = describe_for_submission(checked.problem)  # what is tuned, before how much of it
     try:
         optimizer = get_optimizer(checked.optimizer.name)
     except OptimizerError:
@@ -98,7 +99,6 @@ def validate_submission(spec: StudySpec | Mapping[str, Any], settings: JobSettin
         config.check_budget(checked.budget.max_evals)
     except OptimizerError as exc:
         raise InvalidSubmission(exc.field, exc.detail).located("budget.") from None
-    info = describe_for_submission(checked.problem)
     mismatch = optimizer_mismatch(optimizer.name, optimizer.multi_objective, info.objectives)
     if mismatch is not None:
         raise InvalidSubmission(*mismatch)

@@ -17,7 +17,7 @@ from drivetune.public.problem import ProblemLike, as_problem
 from drivetune.public.tuning import TunedRun, TuneResult
 
 if TYPE_CHECKING:
-    from drivetune.export import ControllerDescription, Real
+    from drivetune.export import ControllerDescription
     from drivetune.export.verify import Verification
 
 __all__ = ["ControllerExport", "export"]
@@ -32,7 +32,7 @@ class ControllerExport:
     description : drivetune.export.ControllerDescription
         Every coefficient, the state and the order of operations.
     format : str
-        ``json``, ``c`` or ``python``.
+        ``json``, ``c``, ``python`` or ``fmu``.
     real : str
         The C arithmetic, ``double`` or ``float``.
     files : dict
@@ -45,29 +45,25 @@ class ControllerExport:
     files: dict[str, str]
 
     def write(self, directory: str | os.PathLike[str]) -> list[Path]:
-        """Write the files into ``directory`` (created if missing); return their paths."""
-        out = Path(directory)
-        out.mkdir(parents=True, exist_ok=True)
-        paths = []
-        for name, text in self.files.items():
-            path = out / name
-            path.write_text(text, encoding="utf-8")
-            paths.append(path)
-        return paths
+        """Write the files into ``directory`` (created if missing), as ``drivetune export``
+        does (an FMU as its one archive, ``drivetune_ctrl.fmu``); return their paths."""
+        from drivetune.export import write_files
+
+        return write_files(Path(directory), self.files, self.format)
 
     def verify(self, noise_sigma: float = 0.0) -> Verification:
         """Run the export in closed loop with the engine's exact plant and compare the signals.
 
-        C is compiled with the system's ``cc``; the JSON and Python formats are checked through
-        the Python reference (its literals are the JSON's numbers). ``passed`` and ``lines()`` of
-        the result tell the agreement at T2n and 3.6·T2n.
+        C is compiled with the system's ``cc``, an FMU's sources are built by fmpy and stepped as
+        an FMI master would; the JSON and Python formats are checked through the Python reference
+        (its literals are the JSON's numbers). ``passed`` and ``lines()`` of the result tell the
+        agreement at T2n and 3.6·T2n.
         """
+        from drivetune.export import checked_by
         from drivetune.export.numbers import check_real
         from drivetune.export.verify import verify
 
-        implementations: tuple[tuple[str, Real], ...] = (
-            (("c", check_real(self.real)),) if self.format == "c" else (("python", "double"),)
-        )
+        implementations = checked_by(self.format, check_real(self.real))
         return verify(self.description, implementations=implementations, noise_sigma=noise_sigma)
 
 
@@ -75,7 +71,7 @@ def export(
     source: TuneResult | TunedRun | Mapping[str, float],
     *,
     format: str = "c",
-    real: str = "double",
+    real: str | None = None,
     problem: ProblemLike | None = None,
     run: int | None = None,
     Ts: float | None = None,
@@ -87,9 +83,11 @@ def export(
     source : TuneResult, TunedRun or mapping
         A tuning result (its preferred run, or ``run``), one of its runs, or gains by name.
     format : str
-        ``c`` (C99 header and source), ``json`` or ``python``.
-    real : str
-        The C arithmetic, ``double`` or ``float``.
+        ``c`` (C99 header and source), ``json``, ``python`` or ``fmu`` (an FMI 2.0
+        co-simulation FMU; :meth:`ControllerExport.write` packs it as ``drivetune_ctrl.fmu``).
+    real : str, optional
+        The C arithmetic, ``double`` (the default) or ``float``; only with ``format="c"`` (the
+        other exports are in double).
     problem : Problem, dict or path, optional
         The problem the gains were tuned on; needed with a run or gains (a result knows its own).
     run : int, optional
@@ -106,8 +104,15 @@ def export(
     ValueError
         For gains outside the engine's limits, a bad format, ``real`` or ``Ts``.
     """
-    from drivetune.export import describe_controller, render
+    from drivetune.export import ExportError, describe_controller, render
+    from drivetune.export.numbers import check_real
 
+    if real is not None and format != "c":  # as drivetune export's --float
+        raise ExportError("real", "only with format 'c' (the other exports are in double)")
+    try:
+        arithmetic = check_real(real or "double")
+    except ExportError as exc:
+        raise ExportError("real", exc.detail) from None
     if isinstance(source, TuneResult):
         chosen = source.run(run) if run is not None else source.preferred or source.best
         tuned_on = as_problem(problem) if problem is not None else source.problem
@@ -131,5 +136,8 @@ def export(
         source=provenance,
     )
     return ControllerExport(
-        description=description, format=format, real=real, files=render(description, format, real)
+        description=description,
+        format=format,
+        real=arithmetic,
+        files=render(description, format, arithmetic),
     )

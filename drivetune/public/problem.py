@@ -130,5 +130,6 @@ def as_problem(problem: ProblemLike) -> Problem:
     if isinstance(problem, str | os.PathLike):
         return Problem.from_json(Path(problem))
     raise InvalidProblem(
-        f"problem: a drivetune.Problem, a dict or a JSON file's path, got {type(problem).__name__}"
+        "problem",
+        f"a drivetune.Problem, a dict or a JSON file's path, got {type(problem).__name__}",
     )

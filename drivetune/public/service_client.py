@@ -13,7 +13,7 @@ from typing import Any
 
 from drivetune.client import ApiClient, ApiError
 from drivetune.public.problem import ProblemLike, as_problem
-from drivetune.public.tuning import TunedRun, TuneResult
+from drivetune.public.tuning import TunedRun, TuneResult, study_request
 
 __all__ = ["ApiError", "Client"]
 
@@ -79,13 +79,7 @@ class Client(ApiClient):
         name: str | None = None,
     ) -> int:
         """Submit a study (``POST /api/v1/studies``) and return its id without waiting."""
-        spec: dict[str, Any] = {
-            "problem": as_problem(problem).to_dict(),
-            "optimizer": {"name": optimizer, "config": dict(config or {})},
-            "budget": {"max_evals": budget},
-            "runs": runs,
-            "seed": seed,
-        }
+        spec = study_request(as_problem(problem), optimizer, runs, budget, seed, config)
         if name is not None:
             spec["name"] = name
         study_id: int = self.submit(spec)["id"]

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 from drivetune.public.problem import ProblemLike, as_problem
 
 if TYPE_CHECKING:
+    from drivetune.engine.parameters import Scenario
     from drivetune.engine.simulation import Response
     from drivetune.public.tuning import TunedRun
 
@@ -50,10 +51,32 @@ def simulate(
         For a bad problem, scenario or gain, naming the field.
     """
 
-    chosen = as_problem(problem)
-    if scenario:
-        data = chosen.to_dict()
-        data["scenario"] = {**(data.get("scenario") or {}), **dict(scenario)}
-        chosen = as_problem(data)
+    engine_problem = as_problem(problem).engine_problem()
     values = gains if isinstance(gains, Mapping) else gains.gains
-    return chosen.engine_problem().simulate(values, t2_scales=t2_scales)
+    return engine_problem.simulate(
+        values, t2_scales=t2_scales, scenario=_changed(engine_problem.scenario, scenario)
+    )
+
+
+def _changed(base: Scenario, changes: Mapping[str, Any] | None) -> Scenario:
+    """``base`` with ``changes``, as ``drivetune simulate``'s options change it: a horizon may
+    cut off the default load step (a response of the reference step alone), a load time given
+    past the horizon is refused (it would never act)."""
+    import dataclasses
+
+    from drivetune.engine import EngineError
+
+    if changes is None:
+        return base
+    if not isinstance(changes, Mapping):
+        raise EngineError(
+            "scenario", f"must map field names to values, got {type(changes).__name__}"
+        )
+    known = sorted(field.name for field in dataclasses.fields(base))
+    for name in changes:
+        if name not in known:
+            raise EngineError(f"scenario.{name}", f"unknown field (known: {known})")
+    changed = dataclasses.replace(base, **dict(changes))
+    if "load_time" in changes:
+        changed.refuse_idle_load_step()
+    return changed

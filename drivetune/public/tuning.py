@@ -20,6 +20,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from drivetune.jobs.outcome import RunOutcome
+    from drivetune.jobs.submission import Submission
     from drivetune.jobs.tune_report import TuneReport
 
 __all__ = ["STATISTICS", "TuneResult", "TunedRun", "tune"]
@@ -234,6 +235,65 @@ class TuneResult:
         )
 
 
+def study_request(
+    problem: Problem,
+    optimizer: Any,
+    runs: Any,
+    budget: Any,
+    seed: Any,
+    config: Mapping[str, Any] | None,
+) -> dict[str, Any]:
+    """The study spec of :func:`tune`'s arguments (and :meth:`drivetune.Client.tune`'s).
+
+    Raises
+    ------
+    drivetune.jobs.submission.InvalidSubmission
+        For a ``config`` that is not a mapping.
+    """
+    if config is not None and not isinstance(config, Mapping):
+        from drivetune.jobs.submission import InvalidSubmission
+
+        kind = type(config).__name__
+        raise InvalidSubmission("config", f"must map option names to values, got {kind}")
+    return {
+        "problem": problem.to_dict(),
+        "optimizer": {"name": optimizer, "config": dict(config or {})},
+        "budget": {"max_evals": budget},
+        "runs": runs,
+        "seed": seed,
+    }
+
+
+_ARGUMENTS = (
+    ("budget.max_evals", "budget"),
+    ("optimizer.name", "optimizer"),
+    ("optimizer.config", "config"),
+)
+"""The spec fields :func:`tune` sets from other arguments, and those arguments' names."""
+
+
+def _validated(request: dict[str, Any]) -> Submission:
+    """The submission of :func:`study_request`'s spec, validated as the CLI's; a refusal names
+    the argument (``budget``, not ``budget.max_evals``), in one line."""
+    from pydantic import ValidationError
+
+    from drivetune.jobs.settings import get_settings
+    from drivetune.jobs.spec import first_field_error, parse_spec
+    from drivetune.jobs.submission import InvalidProblem, InvalidSubmission, validate_submission
+
+    try:
+        return validate_submission(parse_spec(request), get_settings())
+    except InvalidProblem:
+        raise  # its field is the problem's: problem.plant.T2n
+    except (ValidationError, InvalidSubmission) as exc:
+        refusal = first_field_error(exc) if isinstance(exc, ValidationError) else exc
+        field = refusal.field
+        for spec_field, argument in _ARGUMENTS:
+            if field == spec_field or field.startswith(f"{spec_field}."):
+                field = argument + field.removeprefix(spec_field)
+        raise InvalidSubmission(field, refusal.detail) from None
+
+
 def tune(
     problem: ProblemLike,
     optimizer: str = "auto",
@@ -287,24 +347,10 @@ def tune(
     # one function: over half is its docstring (with a doctest); the body is one sequence
     from drivetune.jobs.progress_bar import StudyProgressBar
     from drivetune.jobs.runner import run_study_in_process
-    from drivetune.jobs.settings import get_settings
-    from drivetune.jobs.spec import parse_spec
-    from drivetune.jobs.submission import validate_submission
     from drivetune.jobs.tune_report import tune_report
 
     chosen = as_problem(problem)
-    submission = validate_submission(
-        parse_spec(
-            {
-                "problem": chosen.to_dict(),
-                "optimizer": {"name": optimizer, "config": dict(config or {})},
-                "budget": {"max_evals": budget},
-                "runs": runs,
-                "seed": seed,
-            }
-        ),
-        get_settings(),
-    )
+    submission = _validated(study_request(chosen, optimizer, runs, budget, seed, config))
     spec = submission.spec
     if progress:
         with StudyProgressBar(spec) as bar:

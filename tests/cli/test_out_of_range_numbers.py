@@ -43,3 +43,15 @@ def test_a_db_that_is_not_a_url_is_refused_before_any_work(capsys) -> None:
     lines = err.strip().splitlines()
     assert code == 2 and out == "" and len(lines) == 1, err
     assert "--db" in lines[0] and "not a database URL" in lines[0] and "eval/s" not in err
+
+
+def test_a_bad_problem_is_named_before_a_budget_it_would_refuse(capsys, tmp_path) -> None:
+    # docs/tutorials/own-drive.md's example: the budget of 10 is below one population too, and
+    # the budget was checked first, so the page's "one line naming the field" named --budget
+    broken = tmp_path / "broken.json"
+    broken.write_text('{"structure": 1, "plant": {"T2n": -1}}')
+    code, out, err = run_cli(
+        capsys, "tune", "--problem", str(broken), "--runs", "1", "--budget", "10"
+    )
+    assert code == 2 and out == "" and len(err.strip().splitlines()) == 1, err
+    assert "problem.plant.T2n" in err and "--budget" not in err, err

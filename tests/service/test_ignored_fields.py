@@ -55,11 +55,12 @@ def test_a_load_step_after_the_horizon_is_refused(client: TestClient) -> None:
 def test_a_horizon_cut_short_or_no_load_still_runs(client: TestClient) -> None:
     short = simulate(client, scenario={"horizon": 0.1})  # the default load step at 1 s
     assert short.status_code == 200, short.text
+    assert short.json()["load_time"] is None  # it said 0.1, the horizon, with no load step
     no_load = simulate(client, scenario={"horizon": 0.1, "load": 0.0, "load_time": 0.5})
     assert no_load.status_code == 200, no_load.text
     inside = simulate(client, scenario={"horizon": 0.1, "load_time": 0.05})
     assert inside.status_code == 200, inside.text
-    assert inside.json()["load"][-1] == 1.0
+    assert inside.json()["load"][-1] == 1.0 and inside.json()["load_time"] == 0.05
 
 
 @pytest.mark.parametrize("route", [simulate, poles])

@@ -130,7 +130,8 @@ def field_errors(
     for error in raw:
         raised = error.get("ctx", {}).get("error")
         if isinstance(raised, FieldError) and raised.field:
-            root = tuple(error.get("loc", ())[:1]) if error.get("loc", ("",))[0] in _ROOTS else ()
+            where = tuple(error.get("loc", ()))  # empty for a model's own validator
+            root = where[:1] if where and where[0] in _ROOTS else ()
             parts = (int(p) if p.isdigit() else p for p in raised.field.split("."))
             loc, msg = (*prefix, *root, *parts), raised.detail
         else:

@@ -99,7 +99,11 @@ def simulate_request(request: SimulateIn, *, max_samples: int) -> SimulateOut:
         Ts=response.Ts,
         stride=stride,
         torque_limit=response.torque_limit,
-        load_time=response.load_step_index * response.Ts,
+        load_time=(
+            response.load_step_index * response.Ts
+            if response.load_step_index < response.t.size
+            else None  # a horizon that ends before the load step
+        ),
         t=_values(response.t, stride),
         wref=_values(response.wref, stride),
         load=_values(response.load, stride),

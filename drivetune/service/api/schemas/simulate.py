@@ -129,18 +129,13 @@ class SimulateIn(Schema):
     def _no_field_that_does_nothing(self) -> SimulateIn:
         refuse_idle_loop_fields(self)
         given = self.scenario
-        if "load_time" not in given.model_fields_set or given.load == 0.0:
+        if "load_time" not in given.model_fields_set:
             return self  # the default load step past a horizon cut short: no load step
         try:
             scenario = Scenario(**given.model_dump())
         except EngineError:
             return self  # the engine names the fault when it runs (scenario.<field>)
-        if not scenario.load_step_in_horizon:
-            raise FieldError(
-                "scenario.load_time",
-                f"the load step at {given.load_time:g} s is at or after the last sample of the "
-                f"horizon {given.horizon:g} s (it would never act; load 0 for none)",
-            )
+        scenario.refuse_idle_load_step()
         return self
 
 
@@ -164,7 +159,9 @@ class SimulateOut(Schema):
     Ts: float
     stride: int = Field(description="Every stride-th sample is returned.")
     torque_limit: float
-    load_time: float
+    load_time: float | None = Field(
+        description="The first sample carrying the load (s); null: the horizon ends before it."
+    )
     t: list[float]
     wref: list[float]
     load: list[float]
