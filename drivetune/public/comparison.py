@@ -1,9 +1,11 @@
 """``drivetune.compare``: the J of two or more studies side by side, with the pairwise tests.
 
-The statistics of ``GET /api/v1/compare`` and the dashboard's Compare view
-(:func:`drivetune.reports.stats.compare_samples`): per study the J statistics and the success
+The statistics of ``GET /api/v1/compare`` and the dashboard's Compare view, by the same rule
+(:func:`drivetune.reports.stats.compare_studies`): per study the J statistics and the success
 rate (runs within ``tolerance`` of the best J seen), per pair the two-sided Mann–Whitney U test,
-its Holm-adjusted p over all pairs and the Vargha–Delaney A12 effect size.
+its Holm-adjusted p over all pairs and the Vargha–Delaney A12 effect size. Multi-objective
+studies are compared by their runs' hypervolumes instead (larger is better, docs/pareto.md);
+a multi-objective study is not compared with a single-objective one.
 """
 
 from __future__ import annotations
@@ -22,23 +24,26 @@ __all__ = ["Comparison", "compare"]
 
 @dataclass(frozen=True)
 class Comparison:
-    """The comparison of studies' J.
+    """The comparison of studies' J (of their runs' hypervolumes, for multi-objective studies).
 
     Attributes
     ----------
     tolerance : float
         Relative tolerance of a success.
     best_seen : float
-        The lowest J of all runs compared.
+        The lowest J of all runs compared (the largest hypervolume).
     success_threshold : float
-        J at or below which a run succeeded.
+        J at or below which a run succeeded (hypervolume at or above which).
     samples : dict
         Per study label: ``count``, ``best``, ``median``, ``worst``, ``mean``, ``std``,
         ``finished`` and ``success_rate``.
     pairs : list of dict
         Per pair ``(a, b)``: ``u``, ``p_value``, ``p_holm``, ``a12`` (the probability that a run
-        of ``a`` scores higher than one of ``b``), its ``magnitude`` and ``lower`` (the label
-        whose runs tend to score lower J).
+        of ``a`` scores higher than one of ``b``), its ``magnitude``, ``lower`` (the label
+        whose runs tend to score lower) and ``better`` (whose runs tend to be better: lower J,
+        larger hypervolume).
+    measure : str
+        What is compared: ``"J"`` or ``"hypervolume"``.
     """
 
     tolerance: float
@@ -46,6 +51,7 @@ class Comparison:
     success_threshold: float | None
     samples: dict[str, dict[str, Any]]
     pairs: list[dict[str, Any]]
+    measure: str = "J"
 
     def to_pandas(self) -> tuple[pandas.DataFrame, pandas.DataFrame]:
         """The per-study statistics and the pairwise tests as two DataFrames (needs pandas)."""
@@ -57,7 +63,8 @@ class Comparison:
         return samples, pandas.DataFrame(self.pairs)
 
     def __str__(self) -> str:
-        lines = [f"best J seen {self.best_seen:.6g}, success within {self.tolerance:g}"]
+        measure = self.measure
+        lines = [f"best {measure} seen {self.best_seen:.6g}, success within {self.tolerance:g}"]
         for label, stats in self.samples.items():
             lines.append(
                 f"  {label}: best {stats['best']:.6g}, median {stats['median']:.6g}, "
@@ -69,13 +76,15 @@ class Comparison:
                 continue
             test = f"p {pair['p_value']:.3g} (Holm {pair['p_holm']:.3g})"
             effect = f"A12 {pair['a12']:.2f} ({pair['magnitude']})"
-            lower = pair["lower"] or "tie"
-            lines.append(f"  {pair['a']} vs {pair['b']}: {test}, {effect}, lower J: {lower}")
+            better = pair["better"] or "tie"
+            sense = "lower J" if measure == "J" else f"larger {measure}"
+            lines.append(f"  {pair['a']} vs {pair['b']}: {test}, {effect}, {sense}: {better}")
         return "\n".join(lines)
 
 
 def compare(*results: TuneResult, tolerance: float = 0.01) -> Comparison:
-    """Compare the J of two or more tuning results.
+    """Compare the J of two or more tuning results, or the hypervolumes of their runs' fronts
+    when every result is multi-objective (as ``GET /api/v1/compare`` does).
 
     Parameters
     ----------
@@ -83,7 +92,8 @@ def compare(*results: TuneResult, tolerance: float = 0.01) -> Comparison:
         At least two results (of :func:`drivetune.tune` or :meth:`drivetune.Client.result`);
         each is labelled by its optimiser, numbered when two share one.
     tolerance : float
-        Relative tolerance of a success: a run within ``tolerance`` of the best J seen.
+        Relative tolerance of a success: a run within ``tolerance`` of the best J (the largest
+        hypervolume) seen.
 
     Returns
     -------
@@ -92,23 +102,27 @@ def compare(*results: TuneResult, tolerance: float = 0.01) -> Comparison:
     Raises
     ------
     ValueError
-        For fewer than two results.
+        For fewer than two results, or multi-objective results mixed with single-objective
+        ones (naming ``results``).
     """
-    from drivetune.reports.stats import Sample, compare_samples
+    from drivetune.reports.stats import Sample, compare_studies
 
     if len(results) < 2:
         raise ValueError("results: at least two are needed")
     labels = _labels([result.label for result in results])
     samples = [
-        Sample(label, tuple(result.J)) for label, result in zip(labels, results, strict=True)
+        Sample(label, tuple(result.measured)) for label, result in zip(labels, results, strict=True)
     ]
-    done = compare_samples(samples, tolerance=tolerance)
+    done = compare_studies(
+        samples, [result.measure for result in results], field="results", tolerance=tolerance
+    )
     return Comparison(
         tolerance=float(done["tolerance"]),
         best_seen=done["best_seen"],
         success_threshold=done["success_threshold"],
         samples=done["samples"],
         pairs=done["pairs"],
+        measure=done["measure"],
     )
 
 

@@ -119,6 +119,7 @@ class Client(ApiClient):
                     history=tuple((h["iteration"], h["nfev"], h["best_f"]) for h in history),
                     stable=run["stable"],
                     metrics=dict(run["metrics"] or {}),
+                    hypervolume=run["hypervolume"],
                 )
             )
         return TuneResult(

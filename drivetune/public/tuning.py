@@ -48,6 +48,9 @@ class TunedRun:
         Whether the gains' loop is stable over the T2 sweep (None when not evaluated).
     metrics : dict
         RMSE and ITAE of tracking and torsion at T2n, 3·T2n and 5·T2n (eqs. 24-25).
+    hypervolume : float or None
+        A multi-objective run's front's hypervolume (None for one objective); its ``gains`` and
+        ``J`` are then the front's recommended point.
     """
 
     index: int
@@ -59,6 +62,7 @@ class TunedRun:
     history: tuple[tuple[int, int, float], ...] = ()
     stable: bool | None = None
     metrics: dict[str, Any] = field(default_factory=dict)
+    hypervolume: float | None = None
 
     @classmethod
     def from_outcome(cls, outcome: RunOutcome) -> TunedRun:
@@ -73,6 +77,7 @@ class TunedRun:
             history=tuple(outcome.history),
             stable=outcome.stable,
             metrics=outcome.metrics.to_dict(),
+            hypervolume=outcome.hypervolume,
         )
 
 
@@ -116,6 +121,22 @@ class TuneResult:
     def J(self) -> list[float]:
         """J of every run, in index order."""
         return [run.J for run in self.runs]
+
+    @property
+    def measure(self) -> str:
+        """What the study is measured and compared by: ``"J"``, or ``"hypervolume"`` when its
+        problem names several objectives (:func:`drivetune.engine.objectives.measure_of`)."""
+        from drivetune.engine.objectives import measure_of
+
+        return measure_of(self.problem.to_dict())
+
+    @property
+    def measured(self) -> list[float]:
+        """The values of :attr:`measure` of the runs that have one, in index order: their J, or
+        their fronts' hypervolumes."""
+        if self.measure == "J":
+            return self.J
+        return [run.hypervolume for run in self.runs if run.hypervolume is not None]
 
     @property
     def best(self) -> TunedRun:

@@ -294,6 +294,51 @@ def compare_samples(
     }
 
 
+class IncomparableStudies(ValueError):
+    """Multi-objective and single-objective studies given to one comparison."""
+
+
+def compare_studies(
+    samples: Sequence[Sample], measures: Sequence[str], *, field: str, tolerance: float = 0.01
+) -> dict[str, Any]:
+    """Compare studies by what they are measured by: :func:`compare_samples` of their J, or of
+    their runs' hypervolumes (larger is better) when every study is multi-objective.
+
+    The one rule of ``GET /api/v1/compare`` and :func:`drivetune.compare`.
+
+    Parameters
+    ----------
+    samples
+        One sample per study: J of its succeeded runs, or their hypervolumes.
+    measures
+        Per study, ``"J"`` or ``"hypervolume"``
+        (:func:`drivetune.engine.objectives.measure_of` of its problem).
+    field
+        The argument the studies came in, named when they are refused.
+    tolerance
+        Relative tolerance of a success.
+
+    Returns
+    -------
+    dict
+        :func:`compare_samples`'s answer and ``measure``.
+
+    Raises
+    ------
+    IncomparableStudies
+        Naming ``field`` when multi-objective and single-objective studies are mixed.
+    """
+    kinds = set(measures)
+    if len(kinds) > 1:
+        raise IncomparableStudies(
+            f"{field}: multi-objective studies (compared by hypervolume) and single-objective "
+            "ones (by J) cannot be compared"
+        )
+    measure = kinds.pop() if kinds else "J"
+    result = compare_samples(samples, tolerance=tolerance, maximise=measure == "hypervolume")
+    return {"measure": measure, **result}
+
+
 def _pair(a: str, b: str, x: np.ndarray, y: np.ndarray) -> dict[str, Any]:
     pair: dict[str, Any] = {
         "a": a,

@@ -8,7 +8,7 @@ from fastapi import APIRouter, Query, Request
 from fastapi.responses import Response
 
 from drivetune.engine.parameters import STRUCTURES
-from drivetune.reports.stats import compare_samples
+from drivetune.reports.stats import IncomparableStudies, compare_studies
 from drivetune.service.api.deps import in_read_transaction
 from drivetune.service.api.errors import ApiProblem
 from drivetune.service.api.routes.params import MAX_ID, OptimizerName
@@ -137,18 +137,15 @@ async def compare(
 
 def _compare(session: Reader, study_ids: list[int], tolerance: float) -> Response:
     samples = rankings.study_samples(session, study_ids)
-    measures = {s.measure for s in samples}
-    if len(measures) > 1:
-        raise ApiProblem(
-            422,
-            "studies: multi-objective studies (compared by hypervolume) and single-objective "
-            "ones (by J) cannot be compared",
-            kind="validation",
+    try:
+        result = compare_studies(
+            [s.sample for s in samples],
+            [s.measure for s in samples],
+            field="studies",
+            tolerance=tolerance,
         )
-    (measure,) = measures
-    result = compare_samples(
-        [s.sample for s in samples], tolerance=tolerance, maximise=measure == "hypervolume"
-    )
+    except IncomparableStudies as exc:
+        raise ApiProblem(422, str(exc), kind="validation") from None
     rows = []
     for item in samples:
         stats = result["samples"][item.sample.label]
@@ -176,7 +173,7 @@ def _compare(session: Reader, study_ids: list[int], tolerance: float) -> Respons
         for pair in result["pairs"]
     ]
     comparison = CompareOut(
-        measure=measure,
+        measure=result["measure"],
         tolerance=tolerance,
         best_seen=result["best_seen"],
         success_threshold=result["success_threshold"],
