@@ -87,14 +87,22 @@ def _spec(args: argparse.Namespace) -> dict[str, Any]:
     return spec
 
 
+def _best_text(measure: str, best: float | None) -> str:
+    """``", best J 0.35"``, or for a multi-objective study ``", hypervolume 0.047"`` (its best:
+    the largest); empty without a value."""
+    if best is None:
+        return ""
+    return f", best J {best:.6g}" if measure == "J" else f", {measure} {best:.6g}"
+
+
 def _study_line(study: dict[str, Any]) -> str:
     progress = study["progress"]
-    best = (study.get("summary") or {}).get("best")
+    summary = study.get("summary") or {}
     return (
         f"study {study['id']} {study['status']}: structure {study['structure']}, "
         f"{study['optimizer']}, {progress['runs_finished']}/{progress['runs_total']} runs, "
         f"{progress['fraction']:.0%} of evaluations"
-        + (f", best J {best:.6g}" if best is not None else "")
+        + _best_text(summary.get("measure", "J"), summary.get("best"))
     )
 
 
@@ -141,14 +149,16 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
 
 def _progress_line(event: dict[str, Any]) -> str:
-    best = [r["best_J"] for r in event["runs"] if r["best_J"] is not None]
+    measure = event.get("measure", "J")
+    key, pick = ("best_J", min) if measure == "J" else ("hypervolume", max)
+    best = [r[key] for r in event["runs"] if r.get(key) is not None]
     running = sum(1 for r in event["runs"] if r["status"] == RunStatus.RUNNING)
     total = event["evaluations_total"] or 1
     return (
         f"study {event['study_id']} {event['status']}: {event['runs_finished']}/"
         f"{event['runs_total']} runs finished, {running} running, "
         f"{event['evaluations_done'] / total:.0%} of evaluations"
-        + (f", best J {min(best):.6g}" if best else "")
+        + _best_text(measure, pick(best) if best else None)
     )
 
 
@@ -268,13 +278,17 @@ def _cmd_front(args: argparse.Namespace) -> int:
 def _cmd_compare(args: argparse.Namespace) -> int:
     if len(set(args.study_ids)) != len(args.study_ids) or len(args.study_ids) < 2:
         raise CliError("study_ids: give two or more distinct study ids to compare")
+    from drivetune.reports.stats import better_label
+
     result = _call(args, lambda c: c.compare(args.study_ids, tolerance=args.tolerance))
     if args.json:
         emit_json(result)
         return 0
+    measure = result.get("measure", "J")
+    success = "J <=" if measure == "J" else f"{measure} >="
     print(
-        f"best J seen {result['best_seen']}; success: J <= {result['success_threshold']} "
-        f"(tolerance {result['tolerance']:g})"
+        f"best {measure} seen {result['best_seen']}; success: {success} "
+        f"{result['success_threshold']} (tolerance {result['tolerance']:g})"
         + ("" if result["same_problem"] else "; note: the studies have different problems")
     )
     print(
@@ -289,10 +303,10 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     print("\nMann–Whitney U (two-sided), Holm-adjusted; Vargha–Delaney A12 (< 0.5 favours a)")
     print(
         format_table(
-            ["a", "b", "U", "p", "p Holm", "A12", "effect", "lower J"],
+            ["a", "b", "U", "p", "p Holm", "A12", "effect", better_label(measure)],
             [
                 [p["a"], p["b"], p["u"], p["p_value"], p["p_holm"], p["a12"], p["magnitude"]]
-                + [p["lower"]]
+                + [p["better"]]
                 for p in result["pairs"]
             ],
         )
@@ -316,12 +330,19 @@ def _cmd_list(args: argparse.Namespace) -> int:
         return 0
     rows = [
         [s["id"], s["name"], s["status"], s["structure"], s["optimizer"], s["n_runs"]]
-        + [s["max_evals"], s["progress"]["fraction"], (s["summary"] or {}).get("best")]
+        + [s["max_evals"], s["progress"]["fraction"], *_best_columns(s["summary"])]
         for s in page["items"]
     ]
     headers = ["id", "name", "status", "structure", "optimizer", "runs", "max_evals", "done"]
-    print(format_table([*headers, "best J"], rows))
+    print(format_table([*headers, "best J", "best hypervolume"], rows))
     return 0
+
+
+def _best_columns(summary: dict[str, Any] | None) -> list[float | None]:
+    """A listed study's best J, or its best hypervolume (multi-objective): one of the two."""
+    summary = summary or {}
+    best = summary.get("best")
+    return [None, best] if summary.get("measure") == "hypervolume" else [best, None]
 
 
 def _cmd_cancel(args: argparse.Namespace) -> int:

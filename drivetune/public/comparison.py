@@ -63,6 +63,8 @@ class Comparison:
         return samples, pandas.DataFrame(self.pairs)
 
     def __str__(self) -> str:
+        from drivetune.reports.stats import better_label
+
         measure = self.measure
         lines = [f"best {measure} seen {self.best_seen:.6g}, success within {self.tolerance:g}"]
         for label, stats in self.samples.items():
@@ -77,7 +79,7 @@ class Comparison:
             test = f"p {pair['p_value']:.3g} (Holm {pair['p_holm']:.3g})"
             effect = f"A12 {pair['a12']:.2f} ({pair['magnitude']})"
             better = pair["better"] or "tie"
-            sense = "lower J" if measure == "J" else f"larger {measure}"
+            sense = better_label(measure)
             lines.append(f"  {pair['a']} vs {pair['b']}: {test}, {effect}, {sense}: {better}")
         return "\n".join(lines)
 

@@ -252,7 +252,7 @@ class TuneResult:
         return (
             f"<TuneResult Structure {self.problem.structure}, {self.optimizer}, "
             f"{len(self.runs)} runs x {self.budget} evaluations, seed {self.seed}: "
-            f"J best {stats['best']:.6g}, median {stats['median']:.6g}>"
+            f"{self.measure} best {stats['best']:.6g}, median {stats['median']:.6g}>"
         )
 
 

@@ -294,6 +294,12 @@ def compare_samples(
     }
 
 
+def better_label(measure: str) -> str:
+    """How a comparison names the better side of a pair: ``"lower J"``, or ``"larger
+    hypervolume"`` (a :func:`compare_studies` ``measure``)."""
+    return "lower J" if measure == "J" else f"larger {measure}"
+
+
 class IncomparableStudies(ValueError):
     """Multi-objective and single-objective studies given to one comparison."""
 

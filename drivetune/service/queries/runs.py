@@ -139,6 +139,9 @@ class ProgressSnapshot:
     status: str
     evaluations_total: int
     runs: tuple[dict[str, Any], ...]
+    measure: str = "J"
+    """``"hypervolume"`` for a multi-objective study (its runs' ``hypervolume`` is the
+    measure; their ``best_J`` is only the recommended point's J, once a run is done)."""
 
     def to_json_dict(self) -> dict[str, Any]:
         """JSON-safe form of the snapshot, with totals over the runs."""
@@ -146,6 +149,7 @@ class ProgressSnapshot:
         return {
             "study_id": self.study_id,
             "status": self.status,
+            "measure": self.measure,
             "runs_finished": finished,
             "runs_total": len(self.runs),
             "evaluations_done": sum(run["nfev"] or 0 for run in self.runs),
@@ -154,46 +158,63 @@ class ProgressSnapshot:
         }
 
 
+_PROGRESS_COLUMNS = (
+    Run.id,
+    Run.index,
+    Run.status,
+    Run.attempts,
+    Run.progress_iteration,
+    Run.progress_nfev,
+    Run.progress_best_f,
+    Run.nfev,
+    Run.nit,
+    Run.J,
+    Run.hypervolume,
+)
+
+
+def _run_progress(row: AnyRow, by_hypervolume: bool) -> dict[str, Any]:
+    """One run of a progress event. The best-so-far value a running run reports is J, or for
+    several objectives the negated hypervolume of its front so far (its history's value)."""
+    (run_id, index, status, attempts, iteration, progress_nfev, best_f, nfev, nit, J, hv) = row
+    so_far = J if J is not None else best_f
+    hypervolume = None
+    if by_hypervolume:
+        so_far = J
+        hypervolume = hv if hv is not None else (-best_f if best_f is not None else None)
+    return {
+        "id": run_id,
+        "index": index,
+        "status": status,
+        "attempts": attempts,
+        "iteration": nit if J is not None else iteration,
+        "nfev": nfev if nfev is not None else progress_nfev,
+        "best_J": so_far,
+        "hypervolume": hypervolume,
+    }
+
+
 def progress_snapshot(session: Session, study_id: int) -> ProgressSnapshot:
-    """Read the progress of a study and of its runs (two narrow queries, no JSON columns)."""
+    """Read the progress of a study and of its runs (two narrow queries)."""
+    from drivetune.engine.objectives import measure_of  # the engine loads numba: when used
+
     study = session.execute(
-        select(Study.status, Study.n_runs, Study.max_evals).where(Study.id == study_id)
+        select(Study.status, Study.n_runs, Study.max_evals, Study.problem).where(
+            Study.id == study_id
+        )
     ).one_or_none()
     if study is None:
         raise StudyNotFound(f"study {study_id} does not exist")
+    measure = measure_of(study.problem or {})
     rows = session.execute(
-        select(
-            Run.id,
-            Run.index,
-            Run.status,
-            Run.attempts,
-            Run.progress_iteration,
-            Run.progress_nfev,
-            Run.progress_best_f,
-            Run.nfev,
-            Run.nit,
-            Run.J,
-        )
-        .where(Run.study_id == study_id)
-        .order_by(Run.index)
+        select(*_PROGRESS_COLUMNS).where(Run.study_id == study_id).order_by(Run.index)
     ).all()
-    runs = tuple(
-        {
-            "id": run_id,
-            "index": index,
-            "status": status,
-            "attempts": attempts,
-            "iteration": nit if J is not None else iteration,
-            "nfev": nfev if nfev is not None else progress_nfev,
-            "best_J": J if J is not None else best_f,
-        }
-        for run_id, index, status, attempts, iteration, progress_nfev, best_f, nfev, nit, J in rows
-    )
     return ProgressSnapshot(
         study_id=study_id,
         status=study.status,
         evaluations_total=int(study.n_runs) * int(study.max_evals),
-        runs=runs,
+        runs=tuple(_run_progress(row, measure == "hypervolume") for row in rows),
+        measure=measure,
     )
 
 

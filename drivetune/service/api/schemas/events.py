@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import Field
 
@@ -18,7 +18,15 @@ class RunProgressItem(Schema):
     attempts: int
     iteration: int | None = Field(description="Latest optimiser iteration (final nit when done).")
     nfev: int | None = Field(description="Objective evaluations so far.")
-    best_J: float | None = Field(description="Best J so far (final J when done).")
+    best_J: float | None = Field(
+        description="Best J so far (final J when done); for several objectives the recommended "
+        "point's J once the run is done, null before."
+    )
+    hypervolume: float | None = Field(
+        default=None,
+        description="Several objectives: the hypervolume of the run's front so far (final when "
+        "done); null for one objective.",
+    )
 
 
 class ProgressEventData(Schema):
@@ -26,6 +34,11 @@ class ProgressEventData(Schema):
 
     study_id: int
     status: str
+    measure: Literal["J", "hypervolume"] = Field(
+        default="J",
+        description="What the runs are measured by: `best_J`, or for a multi-objective study "
+        "their `hypervolume` (larger is better).",
+    )
     runs_finished: int
     runs_total: int
     evaluations_done: int
