@@ -240,3 +240,22 @@ def test_summary_and_compare_by_hypervolume_over_real_http(
         page.assert_clean()
     finally:
         page.close()
+
+
+def test_the_studies_list_labels_a_fronts_hypervolume(
+    browser: Any, served: tuple[str, int]
+) -> None:
+    # the list's "best J" column showed a multi-objective study's hypervolume as its J
+    url, study_id = served
+    summary = get(url, f"/studies/{study_id}")["summary"]
+    page = WatchedPage(browser, url)
+    try:
+        page.open("#/")
+        cell = page.page.locator(f"#studies tr[data-study-id='{study_id}'] td.J")
+        cell.wait_for()
+        assert cell.inner_text().startswith("HV "), cell.inner_text()
+        assert float(cell.inner_text().removeprefix("HV ")) == pytest.approx(summary["best"], 1e-5)
+        assert "HV" in page.page.locator("#studies thead").inner_text()
+        page.assert_clean()
+    finally:
+        page.close()

@@ -7,6 +7,11 @@ import { MAX_STREAMS, followStudy, progressOf } from "../live.js";
 export const NAME = "studies";
 const REFRESH_MS = 5000;
 
+/** The best of a study: its J, or a multi-objective study's hypervolume marked "HV". */
+function bestText(measure, value) {
+  return measure === "hypervolume" && value !== null ? `HV ${num(value, 6)}` : num(value, 6);
+}
+
 function studyRow(study, selected, onSelect) {
   const bar = progressBar();
   const status = h("td", { class: "text status" });
@@ -30,15 +35,21 @@ function studyRow(study, selected, onSelect) {
     row.dataset.status = fresh.status;
     status.replaceChildren(statusBadge(fresh.status));
     bar.update({ ...progressOf(fresh), done: TERMINAL.has(fresh.status) });
-    best.textContent = num(fresh.summary ? fresh.summary.best : null, 6);
+    const summary = fresh.summary;
+    best.textContent = bestText(summary ? summary.measure : "J", summary ? summary.best : null);
   };
   row.live = (event) => {
     row.dataset.events = String(Number(row.dataset.events) + 1);
     row.dataset.status = event.status;
     status.replaceChildren(statusBadge(event.status), " ", h("span", { class: "live-dot", title: "live" }));
     bar.update(progressOf(event));
-    const bests = event.runs.map((run) => run.best_J).filter((J) => J !== null);
-    if (bests.length) best.textContent = num(Math.min(...bests), 6);
+    // a multi-objective study's runs are measured by their fronts' hypervolume (larger is better)
+    const byVolume = event.measure === "hypervolume";
+    const bests = event.runs.map((run) => (byVolume ? run.hypervolume : run.best_J))
+      .filter((value) => value !== null && value !== undefined);
+    if (bests.length) {
+      best.textContent = bestText(event.measure, byVolume ? Math.max(...bests) : Math.min(...bests));
+    }
   };
   row.update(study);
   return row;
@@ -156,7 +167,8 @@ export async function render(root) {
             h("th", {}), h("th", {}, "id"), h("th", { class: "text" }, "name"), h("th", {}, "structure"),
             h("th", { class: "text" }, "optimiser"), h("th", {}, "runs × evals"),
             h("th", { class: "text" }, "status"), h("th", { class: "text" }, "progress"),
-            h("th", {}, "best J"), h("th", { class: "text" }, "created"))),
+            h("th", { title: "multi-objective studies: the best run's front hypervolume (HV)" },
+              "best J (or HV)"), h("th", { class: "text" }, "created"))),
           tbody)),
       empty,
       stale));
