@@ -388,13 +388,23 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     p.add_argument("--seed", type=int, help="the study's seed (default 0)")
     p.add_argument("--name")
     p.add_argument("--idempotency-key", help="retrying with the same key returns the same study")
-    p.add_argument("--watch", action="store_true", help="follow the study until it ends")
+    p.add_argument(
+        "--watch",
+        action="store_true",
+        help="follow the study until it ends (exit 0 if it succeeded, 1 if it failed or was "
+        "cancelled)",
+    )
     _common(p)
     p.set_defaults(handler=_cmd_submit)
 
     for name, handler, text in (
         ("show", _cmd_show, "show a study"),
-        ("watch", _cmd_watch, "follow a study's progress until it ends"),
+        (
+            "watch",
+            _cmd_watch,
+            "follow a study's progress until it ends (exit 0 if it succeeded, 1 if it failed "
+            "or was cancelled)",
+        ),
         ("runs", _cmd_runs, "list a study's runs (Table 1 layout)"),
         ("cancel", _cmd_cancel, "cancel a study"),
     ):

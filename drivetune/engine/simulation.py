@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -200,6 +200,9 @@ def bench_matrices(
 
 def check_scales(scales: Sequence[float], name: str = "t2_scale") -> tuple[float, ...]:
     """Validate inertia scales (multiples of T2n): finite and > 0, at least one."""
+    if isinstance(scales, str | bytes) or not isinstance(scales, Iterable):
+        kind = type(scales).__name__
+        raise EngineError(name, f"must be a sequence of inertias (numbers), got {kind}")
     values = tuple(check_finite(name, s, positive=True) for s in scales)
     if not values:
         raise EngineError(name, "at least one inertia is needed")

@@ -10,14 +10,17 @@ a multi-objective study is not compared with a single-objective one.
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+from drivetune.errors import FieldError
+from drivetune.public.tuning import TuneResult
+
 if TYPE_CHECKING:
     import pandas
 
-    from drivetune.public.tuning import TuneResult
 
 __all__ = ["Comparison", "compare"]
 
@@ -110,7 +113,13 @@ def compare(*results: TuneResult, tolerance: float = 0.01) -> Comparison:
     from drivetune.reports.stats import Sample, compare_studies
 
     if len(results) < 2:
-        raise ValueError("results: at least two are needed")
+        raise FieldError("results", "at least two are needed")
+    for result in results:
+        if not isinstance(result, TuneResult):
+            kind = type(result).__name__
+            raise FieldError("results", f"each must be a TuneResult, got {kind}")
+    if isinstance(tolerance, bool) or not isinstance(tolerance, numbers.Real):
+        raise FieldError("tolerance", f"must be a number, got {type(tolerance).__name__}")
     labels = _labels([result.label for result in results])
     samples = [
         Sample(label, tuple(result.measured)) for label, result in zip(labels, results, strict=True)

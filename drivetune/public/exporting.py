@@ -113,6 +113,9 @@ def export(
         arithmetic = check_real(real or "double")
     except ExportError as exc:
         raise ExportError("real", exc.detail) from None
+    if not isinstance(source, TuneResult | TunedRun | Mapping):
+        kind = type(source).__name__
+        raise ExportError("source", f"a TuneResult, a TunedRun or gains by name, got {kind}")
     if isinstance(source, TuneResult):
         chosen = source.run(run) if run is not None else source.preferred or source.best
         tuned_on = as_problem(problem) if problem is not None else source.problem

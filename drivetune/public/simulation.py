@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
+from drivetune.errors import FieldError
 from drivetune.public.problem import ProblemLike, as_problem
 
 if TYPE_CHECKING:
@@ -52,7 +53,11 @@ def simulate(
     """
 
     engine_problem = as_problem(problem).engine_problem()
-    values = gains if isinstance(gains, Mapping) else gains.gains
+    values = gains if isinstance(gains, Mapping) else getattr(gains, "gains", None)  # TunedRun
+    if not isinstance(values, Mapping):
+        raise FieldError(
+            "gains", f"a mapping of gain names to values or a TunedRun, got {type(gains).__name__}"
+        )
     return engine_problem.simulate(
         values, t2_scales=t2_scales, scenario=_changed(engine_problem.scenario, scenario)
     )

@@ -131,3 +131,36 @@ def test_simulate_takes_a_horizon_that_cuts_off_the_default_load_step() -> None:
     same = drivetune.simulate({"structure": 1}, S1_GAINS, scenario={"wref": 0.5, "horizon": 3.0})
     problem = {"structure": 1, "scenario": {"wref": 0.5, "horizon": 3.0}}
     assert (same.omega_load == drivetune.simulate(problem, S1_GAINS).omega_load).all()
+
+
+@pytest.mark.parametrize(
+    ("arguments", "argument"),
+    [
+        ({"gains": None}, "gains"),
+        ({"gains": [30.0, 155.0, 0.17, 0.0005]}, "gains"),
+        ({"t2_scales": 2.0}, "t2_scale"),
+        ({"t2_scales": "1"}, "t2_scale"),
+        ({"scenario": [1]}, "scenario"),
+    ],
+)
+def test_simulate_names_an_argument_of_the_wrong_type(
+    arguments: dict[str, Any], argument: str
+) -> None:
+    call = {"gains": S1_GAINS, **arguments}
+    gains = call.pop("gains")
+    with pytest.raises(FieldError) as refused:
+        drivetune.simulate({"structure": 1}, gains, **call)
+    assert_one_line_naming(refused.value, argument)
+
+
+def test_export_and_compare_name_an_argument_of_the_wrong_type() -> None:
+    with pytest.raises(FieldError) as refused:
+        drivetune.export(None, problem={"structure": 1})  # type: ignore[arg-type]
+    assert_one_line_naming(refused.value, "source")
+    result = drivetune.tune({"structure": 1}, runs=2, budget=60, progress=False)
+    with pytest.raises(FieldError) as refused:
+        drivetune.compare(result, 5)  # type: ignore[arg-type]
+    assert_one_line_naming(refused.value, "results")
+    with pytest.raises(FieldError) as refused:
+        drivetune.compare(result, result, tolerance="a")  # type: ignore[arg-type]
+    assert_one_line_naming(refused.value, "tolerance")
