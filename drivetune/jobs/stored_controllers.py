@@ -50,7 +50,10 @@ def study_run(session: Session, study_id: int, run_id: int) -> tuple[Study, Run]
     study = get_study(session, study_id)
     run = session.get(Run, run_id)
     if run is None or run.study_id != study_id:
-        raise RunNotFound(f"study {study_id} has no run {run_id}")
+        raise RunNotFound(
+            f"study {study_id} has no run of id {run_id} (a run's id, as GET /studies/"
+            f"{study_id}/runs lists them; not its number in Table 1)"
+        )
     return study, run
 
 

@@ -82,7 +82,9 @@ def test_errors_are_problems(client: TestClient, db_url: str) -> None:
     study_id, runs = _study_with_runs(client, db_url)
     other = client.post(f"{API}/studies", json=study_spec(runs=1)).json()["id"]
     cases = [
-        (f"{API}/studies/{other}/runs/{runs[0]['id']}/controller", {}, 404, "has no run"),
+        # the path takes a run's id, not its Table 1 number: the message says which it is
+        (f"{API}/studies/{other}/runs/{runs[0]['id']}/controller", {}, 404,
+         f"has no run of id {runs[0]['id']} (a run's id, as GET /studies/{other}/runs lists"),
         (f"{API}/studies/999/runs/{runs[0]['id']}/controller", {}, 404, "does not exist"),
         (f"{API}/studies/{study_id}/runs/{runs[2]['id']}/controller", {}, 409, "is queued"),
         (f"{API}/studies/{study_id}/runs/{runs[0]['id']}/controller", {"format": "rust"}, 422, ""),
