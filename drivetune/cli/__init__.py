@@ -59,6 +59,30 @@ class OneLineArgumentParser(argparse.ArgumentParser):
         sys.stderr.write(f"{self.prog}: error: {message}\n")
         raise SystemExit(EXIT_USAGE)
 
+    def parse_known_args(  # type: ignore[override]
+        self, args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None
+    ) -> tuple[argparse.Namespace, list[str]]:
+        # the innermost command's parser parses first: it is the one that records itself
+        parsed, extras = super().parse_known_args(args, namespace)
+        if not hasattr(parsed, _COMMAND_PARSER):
+            setattr(parsed, _COMMAND_PARSER, self)
+        return parsed, extras
+
+    def parse_args(  # type: ignore[override]
+        self, args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None
+    ) -> argparse.Namespace:
+        """argparse's, but an argument no parser knows is refused under the command's name
+        (``drivetune study submit: error: unrecognized arguments: …``), not the program's."""
+        parsed, extras = self.parse_known_args(args, namespace)
+        command: OneLineArgumentParser = vars(parsed).pop(_COMMAND_PARSER, self)
+        if extras:
+            command.error(f"unrecognized arguments: {' '.join(extras)}")
+        return parsed
+
+
+_COMMAND_PARSER = "_command_parser"
+"""The namespace attribute the innermost command's parser records itself in while parsing."""
+
 
 def named_command(argv: Sequence[str]) -> str | None:
     """The command ``argv`` names (its first word that is not an option), if it is known."""

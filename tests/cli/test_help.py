@@ -6,6 +6,7 @@ import pytest
 
 from drivetune.cli import build_parser
 from drivetune.cli.study_cmds import _spec
+from tests.helpers.cli import run_cli
 
 
 @pytest.mark.parametrize("argv", [["tune"], ["study", "submit"]])
@@ -24,3 +25,21 @@ def test_bioa_stays_the_default_optimiser() -> None:
     argv = ["study", "submit", "--structure", "1", "--max-evals", "40"]
     spec = _spec(build_parser().parse_args(argv))  # the default is applied building the spec
     assert spec["optimizer"]["name"] == "bioa"
+
+
+@pytest.mark.parametrize(
+    ("argv", "prog"),
+    [
+        (["study", "submit", "--problem", "x.json"], "drivetune study submit"),
+        (["simulate", "--structure", "1", "--gains", "kp=30,ki=155,k1=0.17,k4=0", "--x"],
+         "drivetune simulate"),
+        (["study", "list", "extra"], "drivetune study list"),
+    ],
+)  # fmt: skip
+def test_an_unknown_argument_is_refused_under_its_commands_name(
+    capsys, argv: list[str], prog: str
+) -> None:
+    # it was "drivetune: error: unrecognized arguments", as if no command had been given
+    code, out, err = run_cli(capsys, *argv)
+    assert code == 2 and out == "", err
+    assert err.startswith(f"{prog}: error: unrecognized arguments: "), err
