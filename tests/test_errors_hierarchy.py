@@ -7,7 +7,7 @@ import pytest
 from drivetune.engine.errors import EngineError
 from drivetune.engine.parameters import Plant
 from drivetune.engine.problem import Problem
-from drivetune.errors import FieldError
+from drivetune.errors import MAX_DETAIL_TEXT, MAX_FIELD_TEXT, FieldError
 from drivetune.jobs.errors import InvalidJobArgument, JobsError, RunNotFound
 from drivetune.optimizers import OptimizerError, get_optimizer
 from drivetune.service.api.errors import HANDLERS
@@ -93,3 +93,19 @@ def test_submission_and_simulation_limits_are_field_errors_of_their_layer() -> N
     assert issubclass(InvalidSubmission, JobsError) and issubclass(InvalidSubmission, FieldError)
     assert issubclass(InvalidProblem, InvalidSubmission)
     assert issubclass(SimulationTooLarge, FieldError)
+
+
+def test_a_field_error_shortens_a_huge_field_or_detail() -> None:
+    # a 20,000-character value was echoed whole: a 40 KB problem+json, a screenful of CLI line
+    error = FieldError("problem.bounds." + "k" * 5000, "must be 'abs', got '" + "x" * 20_000 + "'")
+    assert len(error.field) <= MAX_FIELD_TEXT and len(error.detail) <= MAX_DETAIL_TEXT
+    assert (
+        error.field.startswith("problem.bounds.kkk") and "(cut from 5015 characters)" in error.field
+    )
+    assert (
+        error.detail.startswith("must be 'abs', got 'xxx")
+        and "(cut from 20021 characters)" in error.detail
+    )
+    assert FieldError(error.field, error.detail).detail == error.detail  # shortened once only
+    short = FieldError("plant.T1", "must lie in [0, 1], got 2")
+    assert (short.field, short.detail) == ("plant.T1", "must lie in [0, 1], got 2")

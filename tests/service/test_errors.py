@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from collections.abc import Iterator
 
 import pytest
@@ -246,3 +247,14 @@ def test_an_oversized_simulation_is_a_422_problem_from_the_mapping_table(sqlite_
     body = assert_problem(response, 422)
     assert body["type"] == "urn:drivetune:problem:simulation-too-large"
     assert "100" in body["detail"]
+
+
+def test_a_huge_bad_value_is_not_echoed_whole(client: TestClient, db_url: str) -> None:
+    # a 20,000-character value came back whole in the detail and the errors: a 40 KB answer
+    spec = study_spec()
+    spec["problem"] = {**spec["problem"], "error": "x" * 20_000}
+    body = assert_problem(client.post(f"{API}/studies", json=spec), 422)
+    assert len(json.dumps(body)) < 4_000
+    assert body["detail"].startswith("problem.error: must be 'abs' or 'squared', got 'xxx")
+    assert "(cut from 20034 characters)" in body["detail"]
+    assert count_rows(db_url) == (0, 0)
