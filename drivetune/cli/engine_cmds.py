@@ -21,6 +21,7 @@ from drivetune.cli.output import ScoresJsonWriter, emit_json, format_table
 from drivetune.cli.problem_file import add_problem_argument, structure_of
 from drivetune.engine import (
     GAIN_NAMES,
+    EngineError,
     Observer,
     Problem,
     evaluate_gains,
@@ -31,7 +32,7 @@ from drivetune.engine import (
     stability_sweep,
 )
 from drivetune.engine.paper import SELECTED_RUN, TABLE1
-from drivetune.engine.parameters import STRUCTURES, STRUCTURES_TEXT
+from drivetune.engine.parameters import STRUCTURES, STRUCTURES_TEXT, idle_loop_option
 from drivetune.jobs.thread_limit import MAX_ENGINE_THREADS
 from drivetune.jobs.threads import engine_threads
 
@@ -77,10 +78,19 @@ def _structure(text: str) -> int:
 def check_loop_options(structure: int, args: argparse.Namespace) -> None:
     """Refuse a loop option that would do nothing: ``--delay`` (Structure 3's F(s)) on another
     structure, ``--observer-omega`` where ``--ideal-feedback`` runs no observer."""
-    if args.delay is not None and structure != 3:
-        raise _Error(f"--delay: only Structure 3 has F(s) (this is Structure {structure})")
-    if getattr(args, "ideal_feedback", False) and args.observer_omega is not None:
-        raise _Error("--observer-omega: with --ideal-feedback no observer runs")
+    idle = idle_loop_option(
+        structure,
+        delay=args.delay,
+        ideal_feedback=getattr(args, "ideal_feedback", False),
+        observer_given=args.observer_omega is not None,
+    )
+    if idle is not None:
+        option, why = idle
+        raise _Error(f"{_LOOP_OPTIONS[option]}: {why}")
+
+
+_LOOP_OPTIONS = {"delay": "--delay", "observer": "--observer-omega"}
+"""The options of :func:`~drivetune.engine.parameters.idle_loop_option`'s answers."""
 
 
 def _loop_arguments(parser: argparse.ArgumentParser, *, with_problem: bool = False) -> None:
@@ -369,7 +379,12 @@ def _cmd_robustness(args: argparse.Namespace) -> int:
 
     problem = _problem(args)
     gains = gains_vector(problem.structure, parse_gains(args.gains))
-    mapped = robustness_map(problem, gains, args.inertia, args.tc)
+    try:
+        mapped = robustness_map(problem, gains, args.inertia, args.tc)
+    except EngineError as exc:
+        if exc.field != "tc":
+            raise
+        raise _Error(f"--tc: {exc.detail}") from None
     if args.json:
         emit_json(mapped.to_dict())
         return 0

@@ -11,8 +11,7 @@ from sqlalchemy.orm import selectinload
 
 from drivetune.cli import CliError
 from drivetune.cli.engine_cmds import parse_gains
-from drivetune.engine.objectives import measure_of
-from drivetune.engine.parameters import STRUCTURES
+from drivetune.engine.parameters import STRUCTURES, measure_of
 from drivetune.jobs.db import make_engine, read_session
 from drivetune.jobs.models import Run, RunStatus, Study
 from drivetune.reports.figures import RunFigureData, StudyFigureData, gain_figures, study_figures

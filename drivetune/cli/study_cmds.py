@@ -364,6 +364,10 @@ def _common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print JSON")
 
 
+_EXIT = "(exit 0 if it succeeded, 1 if it failed or was cancelled)"
+"""How a followed study's end is told to a script (``watch``, ``submit --watch``)."""
+
+
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Attach ``study`` and its subcommands."""
     study = subparsers.add_parser("study", help="submit, watch and compare studies on a server")
@@ -388,23 +392,13 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     p.add_argument("--seed", type=int, help="the study's seed (default 0)")
     p.add_argument("--name")
     p.add_argument("--idempotency-key", help="retrying with the same key returns the same study")
-    p.add_argument(
-        "--watch",
-        action="store_true",
-        help="follow the study until it ends (exit 0 if it succeeded, 1 if it failed or was "
-        "cancelled)",
-    )
+    p.add_argument("--watch", action="store_true", help=f"follow the study until it ends {_EXIT}")
     _common(p)
     p.set_defaults(handler=_cmd_submit)
 
     for name, handler, text in (
         ("show", _cmd_show, "show a study"),
-        (
-            "watch",
-            _cmd_watch,
-            "follow a study's progress until it ends (exit 0 if it succeeded, 1 if it failed "
-            "or was cancelled)",
-        ),
+        ("watch", _cmd_watch, f"follow a study's progress until it ends {_EXIT}"),
         ("runs", _cmd_runs, "list a study's runs (Table 1 layout)"),
         ("cancel", _cmd_cancel, "cancel a study"),
     ):

@@ -26,7 +26,7 @@ show) and 0.0 for ``min_damping`` (only damped loops count).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
@@ -53,12 +53,6 @@ OBJECTIVE_COUNTS = (2, 3)
 _MEASURED = ("shaft_torque_peak", "torque_peak", "min_damping")
 #: A bound no candidate violates, for measuring an objective that is not also a limit.
 _LOOSE_BOUND = {"shaft_torque_peak": 100.0, "torque_peak": 100.0, "min_damping": -1.0}
-
-
-def measure_of(problem: Mapping[str, Any]) -> str:
-    """What a study of the problem (its dict) is measured by: ``"hypervolume"`` when it names
-    several objectives (its runs' histories then hold the negated hypervolume), else ``"J"``."""
-    return "hypervolume" if problem.get("objectives") else "J"
 
 
 def check_objectives(names: Any) -> tuple[str, ...]:

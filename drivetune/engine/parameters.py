@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any, ClassVar, Literal, Self, get_args
 
@@ -362,15 +363,37 @@ class Scenario(_Validated):
         return self.load_step_index < self.steps
 
     def refuse_idle_load_step(self, field: str = "scenario.load_time") -> None:
-        """Raise naming ``field`` when a nonzero load steps at or after the horizon's last
-        sample: where a load time was *given*, a response without its load step is a mistake
-        (the default load time past a horizon cut short is a response without one)."""
+        """Raise naming ``field`` when a nonzero load steps after the horizon's last sample:
+        where a load time was *given*, a response without its load step is a mistake (the
+        default load time past a horizon cut short is a response without one)."""
         if self.load != 0.0 and not self.load_step_in_horizon:
             raise EngineError(
                 field,
-                f"the load step at {self.load_time:g} s is at or after the last sample of the "
-                f"horizon {self.horizon:g} s (it would never act; load 0 for none)",
+                f"the load step at {self.load_time:g} s falls after the last sample of the "
+                f"horizon {self.horizon:g} s (it would never act; a load of 0 asks for none)",
             )
+
+
+def idle_loop_option(
+    structure: int, *, delay: str | None, ideal_feedback: bool, observer_given: bool
+) -> tuple[str, str] | None:
+    """The loop option that would do nothing, as ``(option, why)``, or None: a delay (F(s))
+    given on Structures 1 and 2, which have none; an observer given with ideal feedback, where
+    none runs. The CLI passes any ``--delay`` given; the API passes ``"transport"`` only (the
+    lag is what Structures 1 and 2 run without F(s), and the dashboard always sends one)."""
+    if delay is not None and structure != 3:
+        return "delay", f"only Structure 3 has F(s) (this is Structure {structure})"
+    if ideal_feedback and observer_given:
+        return "observer", "no observer runs with ideal feedback"
+    return None
+
+
+def measure_of(problem: Mapping[str, Any]) -> str:
+    """What a study of the problem (its dict) is measured by: ``"hypervolume"`` when it names
+    several objectives (:mod:`.objectives`; its runs' histories then hold the negated
+    hypervolume), else ``"J"``. Here, with the parameters, so that the service reads it
+    without loading the kernels."""
+    return "hypervolume" if problem.get("objectives") else "J"
 
 
 def sample_count(horizon: float, Ts: float) -> int:

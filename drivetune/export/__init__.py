@@ -41,16 +41,23 @@ def render(description: ControllerDescription, fmt: str, real: str = "double") -
     renderings always carry the exact doubles.
     """
     check_real(real)
-    if fmt == "json":
+    known = check_format(fmt)
+    if known == "json":
         return render_json(description)
-    if fmt == "c":
+    if known == "c":
         return render_c(description, real)
-    if fmt == "python":
+    if known == "python":
         return render_python(description)
-    if fmt == "fmu":
-        if real != "double":
-            raise ExportError("float", "the FMU computes in double (fmi2Real) only")
-        return render_fmu(description)
+    if real != "double":  # the FMU
+        raise ExportError("float", "the FMU computes in double (fmi2Real) only")
+    return render_fmu(description)
+
+
+def check_format(fmt: str) -> Format:
+    """Return ``fmt`` if it is one of :data:`FORMATS`; raise naming ``format`` otherwise."""
+    for known in FORMATS:
+        if fmt == known:
+            return known
     raise ExportError("format", f"must be one of {', '.join(FORMATS)}, got {fmt!r}")
 
 
@@ -105,6 +112,7 @@ __all__ = [
     "StateVariable",
     "controller_document",
     "describe_controller",
+    "check_format",
     "checked_by",
     "fmu_archive",
     "render",

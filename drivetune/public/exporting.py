@@ -104,13 +104,13 @@ def export(
     ValueError
         For gains outside the engine's limits, a bad format, ``real`` or ``Ts``.
     """
-    from drivetune.export import ExportError, describe_controller, render
+    from drivetune.export import ExportError, check_format, describe_controller, render
     from drivetune.export.numbers import check_real
 
-    if real is not None and format != "c":  # as drivetune export's --float
+    if real is not None and check_format(format) != "c":  # as drivetune export's --float
         raise ExportError("real", "only with format 'c' (the other exports are in double)")
     try:
-        arithmetic = check_real(real or "double")
+        arithmetic = check_real("double" if real is None else real)
     except ExportError as exc:
         raise ExportError("real", exc.detail) from None
     if not isinstance(source, TuneResult | TunedRun | Mapping):

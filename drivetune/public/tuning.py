@@ -125,8 +125,8 @@ class TuneResult:
     @property
     def measure(self) -> str:
         """What the study is measured and compared by: ``"J"``, or ``"hypervolume"`` when its
-        problem names several objectives (:func:`drivetune.engine.objectives.measure_of`)."""
-        from drivetune.engine.objectives import measure_of
+        problem names several objectives (:func:`drivetune.engine.parameters.measure_of`)."""
+        from drivetune.engine.parameters import measure_of
 
         return measure_of(self.problem.to_dict())
 
@@ -202,7 +202,7 @@ class TuneResult:
     def plot_convergence(self) -> Figure:
         """Best-so-far J (a multi-objective problem's: hypervolume) of every run against
         objective evaluations (matplotlib)."""
-        from drivetune.engine.objectives import measure_of
+        from drivetune.engine.parameters import measure_of
         from drivetune.reports.plots import convergence_figure
 
         histories = [(f"run {run.index + 1}", run.history) for run in self.runs]

@@ -318,7 +318,7 @@ def compare_studies(
         One sample per study: J of its succeeded runs, or their hypervolumes.
     measures
         Per study, ``"J"`` or ``"hypervolume"``
-        (:func:`drivetune.engine.objectives.measure_of` of its problem).
+        (:func:`drivetune.engine.parameters.measure_of` of its problem).
     field
         The argument the studies came in, named when they are refused.
     tolerance

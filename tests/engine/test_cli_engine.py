@@ -135,7 +135,11 @@ def test_an_ideal_feedback_robustness_map_is_over_inertia_alone(capsys):
     mapped = json.loads(out)
     assert mapped["tc_factor"] == [1.0] and [len(row) for row in mapped["J"]] == [1, 1]
     code, out, err = run_cli(capsys, *args, "--tc", "0.5:2:2")
-    assert code == 2 and out == "" and "tc: with ideal_feedback" in err
+    assert code == 2 and out == ""
+    assert err.startswith("drivetune robustness: error: --tc: with ideal_feedback"), err
+    code, out, err = run_cli(capsys, "robustness", "--structure", "1", "--gains", S1_RUN5,
+                             "--tc", "1e-9")  # fmt: skip
+    assert code == 2 and err.startswith("drivetune robustness: error: --tc: the factor 1e-09")
 
 
 @pytest.mark.parametrize(

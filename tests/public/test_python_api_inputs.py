@@ -99,6 +99,7 @@ def test_a_fmu_export_verifies_its_fmu() -> None:
         ({"format": "python", "real": "double"}, "only with format 'c'"),
         ({"format": "fmu", "real": "float"}, "only with format 'c'"),
         ({"format": "c", "real": "single"}, "must be 'float' or 'double'"),
+        ({"format": "c", "real": ""}, "must be 'float' or 'double'"),  # it exported in double
     ],
 )
 def test_real_is_refused_where_it_does_nothing(arguments: dict[str, Any], words: str) -> None:
@@ -106,6 +107,12 @@ def test_real_is_refused_where_it_does_nothing(arguments: dict[str, Any], words:
         drivetune.export(S1_GAINS, problem={"structure": 1}, **arguments)
     assert_one_line_naming(refused.value, "real")
     assert words in str(refused.value)
+
+
+def test_an_unknown_format_is_named_before_real() -> None:
+    with pytest.raises(FieldError) as refused:
+        drivetune.export(S1_GAINS, problem={"structure": 1}, format="xml", real="float")
+    assert_one_line_naming(refused.value, "format")
 
 
 def test_real_where_it_acts_still_exports() -> None:

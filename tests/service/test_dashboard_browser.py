@@ -451,7 +451,12 @@ def test_analysis_view_draws_tradeoff_simulation_and_poles(page: WatchedPage) ->
 
     # simulate other gains at two inertias
     form = page.page.locator("#simulate-form")
+    # only Structure 3 has F(s): its delay is offered there alone (the API refuses a transport
+    # delay on Structures 1 and 2)
+    assert form.locator("select[name=structure]").input_value() != "3"
+    assert form.locator("select[name=delay]").is_disabled()
     form.locator("select[name=structure]").select_option("3")
+    assert form.locator("select[name=delay]").is_enabled()
     form.locator("input[name=t2_scales]").fill("1, 4")
     form.locator("input[name=ki]").fill("180")
     form.get_by_role("button", name="Simulate").click()

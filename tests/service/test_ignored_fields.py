@@ -76,7 +76,7 @@ def test_transport_delay_without_f_of_s_is_refused(
 @pytest.mark.parametrize("route", [simulate, poles])
 def test_an_observer_with_ideal_feedback_is_refused(client: TestClient, route: Any) -> None:
     answer = route(client, ideal_feedback=True, observer={"omega": 5.0})
-    assert_refused(answer, ["observer"], "with ideal_feedback no observer runs")
+    assert_refused(answer, ["observer"], "no observer runs with ideal feedback")
 
 
 @pytest.mark.parametrize("route", [simulate, poles])

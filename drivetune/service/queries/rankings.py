@@ -9,6 +9,7 @@ from typing import Any
 
 from sqlalchemy import bindparam, func, select
 
+from drivetune.engine.parameters import measure_of
 from drivetune.jobs.models import TERMINAL_RUN_STATUSES, Run, RunStatus, Study
 from drivetune.reports.stats import Sample
 from drivetune.service.queries import AnyRow, AnySelect, Reader
@@ -110,7 +111,6 @@ _PROBLEMS = select(Study.id, Study.problem).where(Study.id.in_(bindparam("ids", 
 
 def _measures(session: Reader, study_ids: Sequence[int]) -> dict[int, str]:
     """``"hypervolume"`` for a study whose problem names several objectives, else ``"J"``."""
-    from drivetune.engine.objectives import measure_of  # the engine loads numba: when used
 
     return {
         study_id: measure_of(problem or {})

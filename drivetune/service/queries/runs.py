@@ -15,6 +15,7 @@ from typing import Any
 from sqlalchemy import bindparam, select
 from sqlalchemy.orm import Session
 
+from drivetune.engine.parameters import measure_of
 from drivetune.jobs.errors import RunNotFound, StudyNotFound
 from drivetune.jobs.models import TERMINAL_RUN_STATUSES, Run, RunHistory, Study
 from drivetune.service.queries import AnyRow, AnySelect, Reader
@@ -178,10 +179,13 @@ def _run_progress(row: AnyRow, by_hypervolume: bool) -> dict[str, Any]:
     several objectives the negated hypervolume of its front so far (its history's value)."""
     (run_id, index, status, attempts, iteration, progress_nfev, best_f, nfev, nit, J, hv) = row
     so_far = J if J is not None else best_f
-    hypervolume = None
+    hypervolume: float | None = None
     if by_hypervolume:
         so_far = J
-        hypervolume = hv if hv is not None else (-best_f if best_f is not None else None)
+        if hv is not None:
+            hypervolume = hv
+        elif best_f is not None:
+            hypervolume = 0.0 - best_f  # not -0.0 before the front holds a feasible point
     return {
         "id": run_id,
         "index": index,
@@ -196,8 +200,6 @@ def _run_progress(row: AnyRow, by_hypervolume: bool) -> dict[str, Any]:
 
 def progress_snapshot(session: Session, study_id: int) -> ProgressSnapshot:
     """Read the progress of a study and of its runs (two narrow queries)."""
-    from drivetune.engine.objectives import measure_of  # the engine loads numba: when used
-
     study = session.execute(
         select(Study.status, Study.n_runs, Study.max_evals, Study.problem).where(
             Study.id == study_id

@@ -16,6 +16,7 @@ from drivetune.engine.parameters import (
     Plant,
     Scenario,
     Structure,
+    idle_loop_option,
 )
 from drivetune.errors import FieldError
 from drivetune.service.api.schemas.common import FiniteFloat, Schema
@@ -95,15 +96,16 @@ class LoopFields(Protocol):
 
 
 def refuse_idle_loop_fields(request: LoopFields) -> None:
-    """Refuse a loop field that would do nothing (as the CLI refuses ``--delay`` and
-    ``--observer-omega``): a transport delay on Structures 1 and 2, which have no F(s); an
-    observer given with ``ideal_feedback``, where none runs."""
-    if request.delay == "transport" and request.structure != 3:
-        raise FieldError(
-            "delay", f"only Structure 3 has F(s) (this is Structure {request.structure})"
-        )
-    if request.ideal_feedback and "observer" in request.model_fields_set:
-        raise FieldError("observer", "with ideal_feedback no observer runs")
+    """Refuse a loop field that would do nothing (:func:`~drivetune.engine.parameters.
+    idle_loop_option`, as the CLI refuses ``--delay`` and ``--observer-omega``)."""
+    idle = idle_loop_option(
+        request.structure,
+        delay=request.delay if request.delay == "transport" else None,
+        ideal_feedback=request.ideal_feedback,
+        observer_given="observer" in request.model_fields_set,
+    )
+    if idle is not None:
+        raise FieldError(*idle)
 
 
 class SimulateIn(Schema):

@@ -121,14 +121,19 @@ function simulatePanel(structures) {
       status.replaceChildren(message("warn", "No succeeded run of this structure yet."));
     }
   };
-  structure.addEventListener("change", () => fillGains(PAPER_GAINS[structure.value]));
+  // F(s) is Structure 3's alone: the delay is asked for there only (the API refuses a transport
+  // delay on Structures 1 and 2, which would do nothing)
+  const onStructure = () => { delay.disabled = structure.value !== "3"; };
+  structure.addEventListener("change", () => { fillGains(PAPER_GAINS[structure.value]); onStructure(); });
+  onStructure();
   const showError = (error) => status.replaceChildren(message("error", errorText(error)));
 
   const run = async () => {
     status.replaceChildren();
     const gains = Object.fromEntries([...inputs].map(([name, input]) => [name, Number(input.value)]));
     const t2Scales = scales.value.split(",").map((s) => Number(s.trim())).filter((s) => s > 0);
-    const loop = { observer: { xi: 1, omega: Number(omega.value) }, delay: delay.value };
+    const loop = { observer: { xi: 1, omega: Number(omega.value) },
+      ...(delay.disabled ? {} : { delay: delay.value }) };
     try {
       const [sim, sweepResult] = await Promise.all([
         postJSON("/simulate", {
