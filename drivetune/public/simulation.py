@@ -67,8 +67,6 @@ def _changed(base: Scenario, changes: Mapping[str, Any] | None) -> Scenario:
     """``base`` with ``changes``, as ``drivetune simulate``'s options change it: a horizon may
     cut off the default load step (a response of the reference step alone), a load time given
     past the horizon is refused (it would never act)."""
-    import dataclasses
-
     from drivetune.engine import EngineError
 
     if changes is None:
@@ -77,11 +75,7 @@ def _changed(base: Scenario, changes: Mapping[str, Any] | None) -> Scenario:
         raise EngineError(
             "scenario", f"must map field names to values, got {type(changes).__name__}"
         )
-    known = sorted(field.name for field in dataclasses.fields(base))
-    for name in changes:
-        if name not in known:
-            raise EngineError(f"scenario.{name}", f"unknown field (known: {known})")
-    changed = dataclasses.replace(base, **dict(changes))
+    changed = type(base).from_dict({**base.to_dict(), **changes}, where="scenario")
     if "load_time" in changes:
         changed.refuse_idle_load_step()
     return changed
